@@ -18,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.interpolate import BPoly, CubicHermiteSpline, PPoly
 
-from planner.curves import auto_slopes, build_curve
+from inbetween.planner.curves import auto_slopes, build_curve
 
 
 def _best(fn: Callable[[], object], repeats: int) -> tuple[float, object]:

@@ -22,11 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from models import load_arm
-from planner import ik
-from planner.ik_analytic import rotation
-from planner.ik_solver import mid_range
-from planner.rotations import rpy_from_matrix
+from inbetween.models import load_arm
+from inbetween.planner import ik
+from inbetween.planner.ik._analytic import rotation
+from inbetween.planner.ik._lm import mid_range
+from inbetween.planner.rotations import rpy_from_matrix
 
 TOL_M, TOL_RAD = 1e-5, 1e-5
 

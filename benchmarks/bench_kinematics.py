@@ -15,7 +15,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from models import load_arm
+from inbetween.models import load_arm
 
 
 def _per_call(fn: Callable[[], object], repeats: int) -> float:

@@ -17,9 +17,9 @@ import time
 
 import numpy as np
 
-from planner.cleanup import clean_take
-from planner.curves import build_curve
-from planner.reduce import reduce_keys
+from inbetween.planner.cleanup import clean_take
+from inbetween.planner.curves import build_curve
+from inbetween.planner.reduce import reduce_keys
 
 JOINTS = ("base_yaw", "shoulder_pitch", "elbow_pitch", "wrist_roll", "wrist_pitch", "tool_roll")
 TOLERANCE_DEG = 0.5

@@ -18,10 +18,9 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from drivers.sim import SimConfig, simulate, validate, validate_many
-from drivers.sim_model import SimModel
-from models import load_arm
-from planner.trajectory import Trajectory
+from inbetween.drivers.sim import SimConfig, SimModel, simulate, validate, validate_many
+from inbetween.models import load_arm
+from inbetween.planner.trajectory import Trajectory
 
 GOAL_X_REAL_TIME = 300.0
 GOAL_OVERHEAD = 1.5

@@ -23,12 +23,11 @@ import time
 import dynamixel_sdk
 import numpy as np
 
-from drivers.driver_config import DriverConfig
-from drivers.dynamixel import DynamixelArm
-from drivers.play import virtual_serial
-from drivers.stream import StreamConfig, stream
-from models import load_arm, load_hardware_map
-from planner.trajectory import Trajectory
+from inbetween.drivers.dynamixel import DriverConfig, DynamixelArm
+from inbetween.drivers.stream import StreamConfig, stream
+from inbetween.drivers.virtual import virtual_serial
+from inbetween.models import load_arm, load_hardware_map
+from inbetween.planner.trajectory import Trajectory
 
 BAUD = 1_000_000
 

@@ -12,8 +12,7 @@ import time
 
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncRead, GroupSyncWrite, PacketHandler, PortHandler
 
-from drivers.virtual import VirtualBus, VirtualServo
-from drivers.virtual_port import attach
+from inbetween.drivers.virtual import VirtualBus, VirtualServo, attach
 
 BAUD = 1_000_000
 N_SERVOS = 6

@@ -1,14 +1,11 @@
-"""Hardware-facing layer: MuJoCo simulation, Dynamixel bus, virtual servos, streaming."""
+"""Everything that touches the world: the MuJoCo simulation (:mod:`.sim`), the Dynamixel
+driver (:mod:`.dynamixel`), the virtual servo bus (:mod:`.virtual`), streaming
+(:mod:`.stream`) and recording (:mod:`.record`).
 
-import os
+Importing it changes nothing in the process: the command line chooses MuJoCo's headless
+OpenGL backend (``MUJOCO_GL``) before MuJoCo is first imported.
+"""
 
-# MuJoCo picks its OpenGL backend when it is first imported. Without a display, offscreen
-# rendering needs EGL (Mesa's ships on these machines); this package is imported before
-# mujoco by the CLI and the tests, so choosing here covers every command.
-if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-        or os.environ.get("MUJOCO_GL")):
-    os.environ["MUJOCO_GL"] = "egl"
-
-from drivers.errors import DriverError, DriverTimeout  # noqa: E402
+from .errors import DriverError, DriverTimeout
 
 __all__ = ["DriverError", "DriverTimeout"]

@@ -29,7 +29,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from planner.errors import PlannerError
+from inbetween.planner.arm import Arm
+from inbetween.planner.errors import PlannerError
 
 __all__ = [
     "ARMS_DIR",
@@ -49,7 +50,16 @@ MAX_ID = 252
 
 @dataclass(frozen=True)
 class ServoSpec:
-    """One joint's servo; satisfies ``drivers.units.ServoUnits``."""
+    """One joint's servo; satisfies ``drivers.dynamixel._units.ServoUnits``.
+
+    Attributes:
+        joint: the joint it drives (a joint name of the MJCF).
+        id: bus ID, 0..252.
+        model: dynamixel-sdk control-table stem, a key of ``servos.toml`` (``"xm430_w350"``).
+        zero_ticks: the position reading at joint angle 0, ticks (0..4095).
+        direction: +1 if positive joint angles raise the reading, else -1.
+        gear_ratio: servo revolutions per joint revolution (1.0: direct drive).
+    """
 
     joint: str
     id: int
@@ -62,7 +72,17 @@ class ServoSpec:
 @dataclass(frozen=True)
 class ServoModel:
     """Datasheet figures of a servo model at its nominal voltage (``stall_current_a``, A, and
-    ``gear_reduction`` NaN where the table does not give them)."""
+    ``gear_reduction`` NaN where the table does not give them).
+
+    Attributes:
+        model: the model's stem, its key in ``servos.toml``.
+        stall_torque_nm: stall torque, N·m.
+        no_load_speed_rpm: no-load output speed, rpm (:attr:`no_load_speed_rad_s` in rad/s).
+        mass_kg: mass, kg.
+        nominal_voltage_v: the supply voltage the figures hold at, V.
+        gear_reduction: the internal gearhead's reduction (not a joint's ``gear_ratio``).
+        stall_current_a: stall current, A.
+    """
 
     model: str
     stall_torque_nm: float
@@ -80,7 +100,15 @@ class ServoModel:
 
 @dataclass(frozen=True)
 class HardwareMap:
-    """An arm's servos in chain order, its end effector and home pose (degrees, as in the file)."""
+    """An arm's servos in chain order, its end effector and home pose (degrees, as in the file).
+
+    Attributes:
+        arm: the arm's name (the file's ``arm``, else its stem).
+        servos: one :class:`ServoSpec` per joint, in chain order.
+        ee: the end-effector site or body of the MJCF; None: the loader's default.
+        home_deg: the home pose, deg, one per servo in the order of ``servos``; None if unset.
+        path: the file read, None for a map built in code.
+    """
 
     arm: str
     servos: tuple[ServoSpec, ...]
@@ -172,6 +200,13 @@ def load_hardware_map(name_or_path: str | Path) -> HardwareMap:
     """Read a hardware map: a built-in arm's name (``"desk6"``) or a ``.toml`` path.
 
     Every error is one line naming the file, the joint, the field and the value.
+
+    Args:
+        name_or_path: a built-in arm's name, or the path of a hardware-map TOML file.
+    Returns:
+        the map, its servos in the file's order (``path`` set to the file read).
+    Raises:
+        PlannerError: a missing or unreadable file, or a missing or bad field.
     """
     path = Path(name_or_path)
     if path.suffix != ".toml" and not path.exists():
@@ -225,9 +260,16 @@ def load_hardware_map(name_or_path: str | Path) -> HardwareMap:
                        home_deg=home, path=str(path))
 
 
-def load_hardware_for(arm: Any, name_or_path: str | Path) -> HardwareMap:
+def load_hardware_for(arm: Arm, name_or_path: str | Path) -> HardwareMap:
     """:func:`load_hardware_map` checked against ``arm`` (its ``name`` and ``joint_names``,
-    e.g. ``models.load_arm(...)``): a one-line error naming a joint that does not match."""
+    e.g. ``models.load_arm(...)``): a one-line error naming a joint that does not match.
+
+    Args:
+        arm: the arm the map must fit, joint for joint.
+        name_or_path: a built-in arm's name, or the path of a hardware-map TOML file.
+    Returns:
+        the map, with a servo for every joint of ``arm`` and none for any other.
+    """
     hardware = load_hardware_map(name_or_path)
     hardware.check_joints(tuple(arm.joint_names), str(arm.name))
     return hardware

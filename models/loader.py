@@ -29,10 +29,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from models.hardware import ARMS_DIR, HardwareMap, load_hardware_map, load_servo_models
-from planner.arm import Arm
-from planner.errors import PlannerError
-from planner.kinematics import Chain, JointSpec, LinkSpec, transform
+from inbetween.models.hardware import ARMS_DIR, HardwareMap, load_hardware_map, load_servo_models
+from inbetween.planner.arm import Arm
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.kinematics import Chain, JointSpec, LinkSpec, transform
 
 __all__ = ["builtin_arms", "chain_from_model", "load_arm", "resolve_mjcf"]
 
@@ -41,7 +41,11 @@ _KIND = {int(mujoco.mjtJoint.mjJNT_HINGE): "hinge", int(mujoco.mjtJoint.mjJNT_SL
 
 
 def builtin_arms() -> tuple[str, ...]:
-    """Names of the built-in arms (the MJCF files in ``models/``), sorted."""
+    """Names of the built-in arms (the MJCF files in ``models/``), sorted.
+
+    Returns:
+        the arms' names (``"desk6"``, ``"omx4"``), each a valid argument of :func:`load_arm`.
+    """
     return tuple(sorted(p.stem for p in ARMS_DIR.glob("*.xml")))
 
 
@@ -200,6 +204,14 @@ def load_arm(name_or_path: str | Path, ee: str | None = None) -> Arm:
     doc's rule). Errors (missing file, MJCF that does not compile, unknown ``ee``, no joints,
     a ball/free joint on the chain, a hardware map that disagrees with the MJCF) are one-line
     :class:`~planner.errors.PlannerError`.
+
+    Args:
+        name_or_path: a built-in arm's name (``"desk6"``) or the path of an MJCF file.
+        ee: the end-effector site or body name; None for the default above.
+    Returns:
+        the arm: joint names in chain order, limits ``(n_joints,)`` (``lower``/``upper`` rad,
+        ``velocity_limit`` rad/s, ``acceleration_limit`` rad/s², ``effort_limit`` N·m; m and
+        N for a slide; ``inf`` where unknown), ``home`` ``(n_joints,)`` rad, and its chain.
     """
     path = resolve_mjcf(name_or_path)
     hw_path = path.with_suffix(".toml")

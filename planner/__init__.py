@@ -7,12 +7,12 @@ exceeded); ``planner.ik.solve`` is the inverse kinematics. Recorded takes are cl
 ``pose_blend``, ``additive_layer``, ``crossfade`` and ``loop_motion``.
 """
 
-from planner.arm import Arm
-from planner.blend import additive_layer, crossfade, loop_motion, to_trajectory
-from planner.cleanup import CleanupResult, clean_take
-from planner.clipfile import load_clip, loads_clip, save_clip
-from planner.errors import PlannerError
-from planner.keyframes import (
+from inbetween.planner.arm import Arm
+from inbetween.planner.blend import additive_layer, crossfade, loop_motion, to_trajectory
+from inbetween.planner.cleanup import CleanupResult, clean_take
+from inbetween.planner.clipfile import load_clip, loads_clip, save_clip
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keyframes import (
     Clip,
     EaseSpan,
     EffectorKey,
@@ -22,11 +22,11 @@ from planner.keyframes import (
     Track,
     WeightTrack,
 )
-from planner.pipeline import clip_motion, plan, plan_retimed
-from planner.pose_blend import pose_blend
-from planner.reduce import ReductionResult, reduce_keys
-from planner.timing import LimitReport, RetimeResult, check_limits, retime
-from planner.trajectory import Trajectory
+from inbetween.planner.pipeline import clip_motion, plan, plan_retimed
+from inbetween.planner.pose_blend import pose_blend
+from inbetween.planner.reduce import ReductionResult, reduce_keys
+from inbetween.planner.timing import LimitReport, RetimeResult, check_limits, retime
+from inbetween.planner.trajectory import Trajectory
 
 __all__ = [
     "Arm",

@@ -33,9 +33,9 @@ from typing import Protocol
 
 import numpy as np
 
-from planner.easing import EASINGS
-from planner.errors import PlannerError
-from planner.trajectory import Trajectory
+from inbetween.planner.easing import EASINGS
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.trajectory import Trajectory, sample_times
 
 __all__ = [
     "AdditiveLayer",
@@ -156,6 +156,11 @@ def additive_layer(
             arm, its home pose is the natural reference.
 
     The result lasts as long as the longer of the two.
+
+    Returns:
+        An :class:`AdditiveLayer`, a motion over the base's joints: ``sample(t (n,))`` gives
+        ``(n, joints)`` positions, velocities, accelerations in rad, rad/s, rad/s²;
+        ``duration_s`` is ``max(base, start_s + layer)``, s.
     """
     n_base = _width(base)
     if _width(layer) != n_base:
@@ -222,6 +227,16 @@ def crossfade(a: Motion, b: Motion, overlap_s: float, *, start_s: float | None =
     overlap reaches beyond it, as a clip's motion does. The result lasts until ``b`` ends.
     ``ease`` must start and end with zero slope for a continuous velocity (``smoothstep``,
     ``smootherstep``, ``sine_in_out``, …); ``linear`` is refused.
+
+    Args:
+        a, b: motions over the same joints (``(n, joints)`` samples, rad).
+        overlap_s: the length of the fade, s, > 0.
+        start_s: when ``b``'s time 0 falls on ``a``'s clock, s (default: as above).
+        ease: the easing name of ``b``'s weight.
+
+    Returns:
+        A :class:`Crossfade`, a motion over the same joints: ``sample(t (n,))`` gives
+        ``(n, joints)`` rad, rad/s, rad/s²; ``duration_s`` ends where ``b`` ends, s.
     """
     if not (math.isfinite(overlap_s) and overlap_s > 0):
         raise PlannerError(f"crossfade: overlap_s must be a positive number, got {overlap_s!r}")
@@ -276,6 +291,16 @@ def loop_motion(motion: Motion, duration_s: float | None = None, n_loops: int = 
     With ``check`` the join is verified: the end pose equals the start pose and the velocity
     arriving at the end equals the one leaving the start, within ``tolerance`` (rad, rad/s);
     otherwise a one-line error names the joint and the jump (make the clip ``loop = true``).
+
+    Args:
+        motion: the motion to repeat (``(n, joints)`` samples, rad).
+        duration_s: the period, s (default: ``motion.duration_s``).
+        n_loops: how many times to play it, ≥ 1.
+        check: verify that the join is continuous.
+        tolerance: the largest jump allowed at the join, rad (position) and rad/s (velocity).
+
+    Returns:
+        A :class:`LoopedMotion` lasting ``n_loops × period`` s, sampled like ``motion``.
     """
     period = float(motion.duration_s if duration_s is None else duration_s)
     if not (math.isfinite(period) and period > 0):
@@ -301,9 +326,17 @@ def loop_motion(motion: Motion, duration_s: float | None = None, n_loops: int = 
 
 def to_trajectory(motion: Motion, fps: float, joint_names: Sequence[str] | None = None
                   ) -> Trajectory:
-    """Sample ``motion`` at ``fps`` from 0 to its duration (inclusive) into a Trajectory."""
-    from planner.pipeline import sample_times
+    """Sample ``motion`` at ``fps`` from 0 to its duration (inclusive) into a Trajectory.
 
+    Args:
+        motion: the motion (``(n, joints)`` samples in rad, rad/s, rad/s²).
+        fps: frames per second, 1/s.
+        joint_names: the column names (default: ``motion.joint_names``).
+
+    Returns:
+        A :class:`Trajectory`: ``t (n,)`` s, ``q``, ``qd``, ``qdd`` ``(n, joints)`` in rad,
+        rad/s, rad/s².
+    """
     names = tuple(joint_names) if joint_names is not None else tuple(motion.joint_names)
     t = sample_times(float(motion.duration_s), fps)
     q, qd, qdd = motion.sample(t)

@@ -37,9 +37,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.curves import build_curve
-from planner.errors import PlannerError
-from planner.trajectory import Trajectory
+from inbetween.planner.arrays import true_runs
+from inbetween.planner.curves import build_curve
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.trajectory import Trajectory
 
 __all__ = ["CleanupResult", "FilterReport", "Gap", "Spike", "butterworth", "clean_take",
            "filtfilt"]
@@ -200,12 +201,6 @@ def _hampel(q: np.ndarray, half: int, sigmas: float, floor: float) -> np.ndarray
     return np.isfinite(dev) & (dev > np.maximum(sigmas * _MAD_TO_SIGMA * mad, floor))
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Maximal runs of True as (first index, one past the last)."""
-    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
-
-
 def _take_arrays(take, q, joint_names) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
     if isinstance(take, Trajectory):
         t, q, names = take.t, take.q, take.joint_names
@@ -297,7 +292,7 @@ def clean_take(
         valid = ~(missing[:, j] | bad[:, j])
         if valid.sum() < 2:
             raise PlannerError(f"take joint {name}: fewer than 2 valid samples")
-        for a, b in _runs(missing[:, j]):
+        for a, b in true_runs(missing[:, j]):
             start = float(t[a - 1]) if a > 0 else float(t[0])
             end = float(t[b]) if b < t.shape[0] else float(t[-1])
             gaps.append(Gap("dropout", name, start, end, b - a))

@@ -40,8 +40,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from planner.errors import PlannerError
-from planner.keyframes import (
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keyframes import (
     DEFAULT_MODE,
     Clip,
     EaseSpan,
@@ -244,7 +244,19 @@ class _Reader:
 
 
 def loads_clip(text: str, source: str = "<clip>", name: str = "clip") -> Clip:
-    """Parse a clip from TOML text; ``source`` names it in error messages."""
+    """Parse a clip from TOML text; ``source`` names it in error messages.
+
+    Args:
+        text: the clip file's TOML text (angles in degrees, times in seconds).
+        source: what to call the text in error messages (a file name).
+        name: the clip's name, unless the text names it.
+
+    Returns:
+        The :class:`Clip`, in radians and seconds.
+
+    Raises:
+        PlannerError: invalid TOML or an invalid clip, naming the place and the value.
+    """
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -253,7 +265,18 @@ def loads_clip(text: str, source: str = "<clip>", name: str = "clip") -> Clip:
 
 
 def load_clip(path: str | Path) -> Clip:
-    """Read a clip file (TOML). Errors name the file, the track, the key and the value."""
+    """Read a clip file (TOML). Errors name the file, the track, the key and the value.
+
+    Args:
+        path: the clip file.
+
+    Returns:
+        The :class:`Clip`, in radians and seconds, named by the file's stem unless the file
+        names it.
+
+    Raises:
+        PlannerError: a missing or unreadable file, invalid TOML or an invalid clip.
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -353,5 +376,10 @@ def dumps_clip(clip: Clip) -> str:
 
 
 def save_clip(clip: Clip, path: str | Path) -> None:
-    """Write ``clip`` to ``path`` as TOML."""
+    """Write ``clip`` to ``path`` as TOML (angles in degrees), read back by :func:`load_clip`.
+
+    Args:
+        clip: the clip to write.
+        path: the file to write (replaced if it exists).
+    """
     Path(path).write_text(dumps_clip(clip), encoding="utf-8")

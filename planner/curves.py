@@ -42,8 +42,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.errors import PlannerError
-from planner.frozen import frozen_array
+from inbetween.planner.arrays import frozen_array, true_runs
+from inbetween.planner.errors import PlannerError
 
 __all__ = [
     "BEZIER",
@@ -318,16 +318,9 @@ def build_curve(
     g = np.stack([p0[s], p0[s] + h[s] / 3 * m_out[:-1][s], p1[s] - h[s] / 3 * m_in[1:][s], p1[s]],
                  axis=1)
     coeffs[s] = BEZIER @ g
-    for first, end in _runs(mode == "bspline"):
+    for first, end in true_runs(mode == "bspline"):
         coeffs[first:end] = _bspline_run(t[first:end + 1], p[first:end + 1])
     return Curve(t, coeffs, names, p)
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Maximal runs of True as (first segment, one past the last segment)."""
-    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    starts, stops = np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()
-    return list(zip(starts, stops, strict=True))
 
 
 def _bspline_run(t: np.ndarray, p: np.ndarray) -> np.ndarray:

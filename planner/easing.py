@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.errors import PlannerError
+from inbetween.planner.errors import PlannerError
 
 __all__ = ["EASINGS", "TimeWarp", "apply_chain_rule", "ease"]
 

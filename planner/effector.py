@@ -24,14 +24,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from planner.arm import Arm
-from planner.curves import build_curve
-from planner.easing import TimeWarp
-from planner.errors import PlannerError
-from planner.ik import IKResult, solve, solve_path
-from planner.keycurves import TrackCurve, track_curve
-from planner.keyframes import DEFAULT_MODE, Clip, EffectorTrack
-from planner.rotations import (
+from inbetween.planner.arm import Arm
+from inbetween.planner.curves import build_curve
+from inbetween.planner.easing import TimeWarp
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.ik import IKResult, solve, solve_path
+from inbetween.planner.keycurves import TrackCurve, track_curve
+from inbetween.planner.keyframes import DEFAULT_MODE, Clip, EffectorTrack
+from inbetween.planner.rotations import (
     matrix_from_quat,
     quat_continuous,
     quat_from_rpy,

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.curves import Curve, auto_slopes, build_curve
-from planner.easing import EASINGS, TimeWarp, apply_chain_rule
-from planner.errors import PlannerError
-from planner.keyframes import Clip, EaseSpan, Track, WeightTrack
+from inbetween.planner.curves import Curve, auto_slopes, build_curve
+from inbetween.planner.easing import EASINGS, TimeWarp, apply_chain_rule
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keyframes import Clip, EaseSpan, Track, WeightTrack
 
 __all__ = ["TrackCurve", "joint_track_curve", "key_marks", "track_curve", "weight_track_curve"]
 

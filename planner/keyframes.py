@@ -16,10 +16,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from planner.arm import Arm
-from planner.curves import MODES
-from planner.easing import EASINGS
-from planner.errors import PlannerError
+from inbetween.planner.arm import Arm
+from inbetween.planner.curves import MODES
+from inbetween.planner.easing import EASINGS
+from inbetween.planner.errors import PlannerError
 
 __all__ = [
     "Clip",
@@ -61,7 +61,12 @@ class Key:
 
 @dataclass(frozen=True)
 class EaseSpan:
-    """Easing over a span of keys: time is reparameterised from ``start_s`` to ``end_s``."""
+    """Easing over a span of keys: time is reparameterised from ``start_s`` to ``end_s``.
+
+    Attributes:
+        start_s, end_s: the span, seconds from the clip's start (``start_s < end_s``).
+        ease: the easing's name, one of ``planner.easing.EASINGS``.
+    """
 
     start_s: float
     end_s: float
@@ -70,7 +75,15 @@ class EaseSpan:
 
 @dataclass(frozen=True)
 class Track:
-    """The keys of one joint. ``monotone`` limits automatic tangents so as never to overshoot."""
+    """The keys of one joint. ``monotone`` limits automatic tangents so as never to overshoot.
+
+    Attributes:
+        joint: the joint's name, as the arm names it.
+        keys: the keys, in increasing time; values in radians.
+        mode: the interpolation of segments whose key names none (one of ``curves.MODES``).
+        monotone: limit automatic tangents so that no segment overshoots its keys.
+        spans: easings over several keys, in increasing time, not overlapping.
+    """
 
     joint: str
     keys: tuple[Key, ...]
@@ -81,7 +94,12 @@ class Track:
 
 @dataclass(frozen=True)
 class Pose:
-    """A named pose for blending: joint angles, radians (the file says degrees)."""
+    """A named pose for blending: joint angles, radians (the file says degrees).
+
+    Attributes:
+        name: the pose's name, as its weight track names it.
+        joints: ``(joint, angle)`` pairs, radians; joints not named stay at rest.
+    """
 
     name: str
     joints: tuple[tuple[str, float], ...]
@@ -89,7 +107,13 @@ class Pose:
 
 @dataclass(frozen=True)
 class WeightTrack:
-    """The animated weight of one pose: keys whose ``value`` is the weight, in [0, 1]."""
+    """The animated weight of one pose: keys whose ``value`` is the weight, in [0, 1].
+
+    Attributes:
+        pose: the name of the :class:`Pose` it weights.
+        keys: the keys, in increasing time; ``value`` is the weight, dimensionless, in [0, 1].
+        mode, monotone, spans: as for :class:`Track`.
+    """
 
     pose: str
     keys: tuple[Key, ...]
@@ -106,6 +130,13 @@ class EffectorKey:
     orientation free at this key (position-only IK where the whole track has none).
     ``mode`` names the position curve of the segment leaving the key (a curve mode or
     ``"arc"``: a circular arc through this key, the next and the one after).
+
+    Attributes:
+        time_s: when, seconds from the clip's start.
+        position_m: the tool's position ``(x, y, z)``, metres, world frame.
+        rpy: roll, pitch, yaw, radians, or ``None`` (orientation free).
+        mode: the position curve of the segment leaving this key (``None``: the track's).
+        ease: easing of the segment leaving this key (``None``: no easing).
     """
 
     time_s: float
@@ -117,7 +148,17 @@ class EffectorKey:
 
 @dataclass(frozen=True)
 class EffectorTrack:
-    """End-effector keys, and how to reach them: IK at the keys (``"keys"``) or along the path."""
+    """End-effector keys, and how to reach them: IK at the keys (``"keys"``) or along the path.
+
+    Attributes:
+        keys: the end-effector keys (:class:`EffectorKey`), in increasing time.
+        mode: the position curve of segments whose key names none (a curve mode or ``"arc"``).
+        solve: ``"keys"`` (IK at the keys, then joint curves) or ``"path"`` (IK along the
+            sampled path).
+        task: the IK task's kind (``"pose"``, ``"position"``, ``"position+pitch"``,
+            ``"position+axis"``; see :class:`planner.ik.Task`).
+        spans: easings over several keys, as for :class:`Track`.
+    """
 
     keys: tuple[EffectorKey, ...]
     mode: str = DEFAULT_MODE

@@ -31,9 +31,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from planner.errors import PlannerError
-from planner.frozen import frozen_array
-from planner.rotations import matrix_from_quat
+from inbetween.planner.arrays import frozen_array
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.rotations import matrix_from_quat
 
 __all__ = ["Chain", "JointSpec", "LinkSpec", "transform"]
 

@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from planner.arm import Arm
-from planner.errors import PlannerError
-from planner.trajectory import Trajectory
+from inbetween.planner.arm import Arm
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.trajectory import Trajectory
 
 __all__ = ["KINDS", "LimitReport", "Motion", "Violation", "as_sampler", "check_limits"]
 
@@ -81,6 +81,15 @@ class LimitReport:
 
     ``worst_ratio[joint][kind]`` is the largest value/limit over the grid (0 where the limit
     is infinite; position as in :class:`Violation`); ``jerk`` appears only when checked.
+
+    Attributes:
+        ok: no violation.
+        violations: one :class:`Violation` per exceeded span per joint per kind, in time order.
+        worst_ratio: joint → kind → the largest ratio of value to limit, dimensionless.
+        joint_names: the joints checked, in the arm's order.
+        t_start_s, t_end_s: the span scanned, s.
+        grid_dt_s: the grid step, s.
+        n_samples: the grid's number of times.
     """
 
     ok: bool

@@ -8,22 +8,20 @@ samples it at the clip's frame rate into a :class:`Trajectory`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from planner.arm import Arm
-from planner.errors import PlannerError
-from planner.keycurves import joint_track_curve
-from planner.keyframes import Clip
-from planner.timing import RetimeResult, retime, sample
-from planner.trajectory import Trajectory
+from inbetween.planner.arm import Arm
+from inbetween.planner.effector import effector_channels
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keycurves import joint_track_curve
+from inbetween.planner.keyframes import Clip
+from inbetween.planner.pose_blend import clip_pose_blend
+from inbetween.planner.timing import RetimeResult, retime, sample
+from inbetween.planner.trajectory import Sampler, Trajectory, sample_times
 
-__all__ = ["ClipMotion", "clip_motion", "plan", "plan_retimed", "sample_times"]
-
-Sampler = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
-
+__all__ = ["ClipMotion", "clip_motion", "plan", "plan_retimed"]
 
 @dataclass(frozen=True, eq=False)
 class ClipMotion:
@@ -62,7 +60,21 @@ class ClipMotion:
 
 
 def clip_motion(clip: Clip, arm: Arm) -> ClipMotion:
-    """Check ``clip`` against ``arm`` and build its continuous motion."""
+    """Check ``clip`` against ``arm`` and build its continuous motion.
+
+    Args:
+        clip: the clip (joint values in radians, times in seconds).
+        arm: the arm it animates: its joints, limits (rad) and home pose (rad); its chain
+            when the clip has an end-effector track.
+
+    Returns:
+        A :class:`ClipMotion` over every joint of the arm, from 0 to the clip's length, s:
+        ``sample(t (n,))`` gives ``(n, n_joints)`` positions, velocities, accelerations in
+        rad, rad/s, rad/s².
+
+    Raises:
+        PlannerError: a joint the arm lacks, a key outside the limits, a joint keyed twice.
+    """
     clip.check_arm(arm)
     channels: list[tuple[np.ndarray, Sampler]] = []
     key_times = [0.0, clip.length_s]
@@ -71,15 +83,11 @@ def clip_motion(clip: Clip, arm: Arm) -> ClipMotion:
         channels.append((np.array([arm.index(track.joint)]), curve.sample))
         key_times += [k.time_s for k in track.keys]
     if clip.weights:
-        from planner.pose_blend import clip_pose_blend
-
         blend = clip_pose_blend(clip, arm.home, arm.joint_names)
         if blend is not None:
             channels.append((np.array([arm.index(j) for j in blend.joint_names]), blend.sample))
         key_times += [k.time_s for w in clip.weights for k in w.keys]
     if clip.effector is not None:
-        from planner.effector import effector_channels
-
         columns, sampler, times = effector_channels(clip, arm)
         taken = {arm.joint_names[j] for c, _ in channels for j in c} & {
             arm.joint_names[j] for j in columns
@@ -99,15 +107,6 @@ def clip_motion(clip: Clip, arm: Arm) -> ClipMotion:
         _rest=rest,
         _channels=tuple(channels),
     )
-
-
-def sample_times(duration_s: float, fps: float) -> np.ndarray:
-    """Frame times ``0, 1/fps, …`` up to and including ``duration_s``, s, shape ``(n,)``."""
-    n = int(math.floor(duration_s * fps + 1e-9))
-    t = np.arange(n + 1) / fps
-    if duration_s - t[-1] > 1e-9:
-        t = np.append(t, duration_s)
-    return t
 
 
 def _check_positions(clip: Clip, arm: Arm, t: np.ndarray, q: np.ndarray) -> None:
@@ -130,6 +129,18 @@ def plan(clip: Clip, arm: Arm, *, fps: float | None = None) -> Trajectory:
     The trajectory covers every joint of the arm (joints without a track hold the home
     pose), from 0 to the clip's length, in radians. A curve that leaves the joint limits
     between keys is an error naming the track, the time and the value.
+
+    Args:
+        clip: the clip to sample.
+        arm: the arm it animates (joints, limits in rad, home pose in rad, chain for IK).
+        fps: frames per second, overriding the clip's own (``None``: ``clip.fps``).
+
+    Returns:
+        A :class:`Trajectory` over the arm's joints, in the arm's order: ``t (n,)`` s,
+        ``q``, ``qd``, ``qdd`` ``(n, n_joints)`` in rad, rad/s, rad/s².
+
+    Raises:
+        PlannerError: the clip does not fit the arm, or a curve leaves the joint limits.
     """
     motion = clip_motion(clip, arm)
     t = sample_times(motion.duration_s, fps or clip.fps)
@@ -149,6 +160,22 @@ def plan_retimed(
     the value and the limit. The trajectory is sampled at the clip's frame rate over the
     new duration; the result says how much each stretch was slowed and whether the dense
     re-check passed.
+
+    Args:
+        clip: the clip to plan.
+        arm: the arm, whose ``velocity_limit`` (rad/s) and ``acceleration_limit`` (rad/s²)
+            bound the motion (``inf`` limits are not checked).
+        mode: ``"local"`` or ``"uniform"`` (see above).
+        strict: refuse instead of retiming.
+        fps: frames per second, overriding the clip's own (``None``: ``clip.fps``).
+
+    Returns:
+        ``(trajectory, result)``: the retimed :class:`Trajectory` over the arm's joints
+        (``t (n,)`` s in new time; ``q``, ``qd``, ``qdd`` ``(n, n_joints)`` rad, rad/s,
+        rad/s²) and the :class:`RetimeResult` (time map, stretches, checks before and after).
+
+    Raises:
+        PlannerError: as :func:`plan`; with ``strict``, the first limit violation.
     """
     motion = clip_motion(clip, arm)
     result = retime(motion.sample, arm, key_times_s=motion.key_times_s, mode=mode, strict=strict)

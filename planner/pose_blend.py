@@ -21,10 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.blend import Samples, WeightFn, as_times, weight_columns
-from planner.errors import PlannerError
-from planner.keycurves import weight_track_curve
-from planner.keyframes import Clip
+from inbetween.planner.blend import Samples, WeightFn, as_times, weight_columns
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keycurves import weight_track_curve
+from inbetween.planner.keyframes import Clip
 
 __all__ = ["PoseBlend", "clip_pose_blend", "pose_blend"]
 
@@ -76,6 +76,10 @@ def pose_blend(
         weights: pose name → weight function ``w(t) -> (w, ẇ, ẅ)``; one per pose.
         joint_names: the joints of the result, column order.
         duration_s: the motion's length, s.
+
+    Returns:
+        A :class:`PoseBlend` over ``joint_names``: ``sample(t (n,))`` gives ``(n, joints)``
+        positions, velocities, accelerations in rad, rad/s, rad/s².
     """
     names = tuple(joint_names)
     if isinstance(rest, Mapping):

@@ -32,11 +32,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.curves import build_curve
-from planner.errors import PlannerError
-from planner.keycurves import joint_track_curve
-from planner.keyframes import Clip, Key, Track
-from planner.trajectory import Trajectory
+from inbetween.planner.curves import build_curve
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keycurves import joint_track_curve
+from inbetween.planner.keyframes import Clip, Key, Track
+from inbetween.planner.trajectory import Trajectory
 
 __all__ = ["JointReduction", "ReductionResult", "reduce_keys"]
 

@@ -27,10 +27,11 @@ from typing import Any
 
 import numpy as np
 
-from planner.arm import Arm
-from planner.errors import PlannerError
-from planner.keyframes import Clip, EffectorKey, Track
-from planner.rotations import matrix_from_axis_angle, matrix_from_rpy, rpy_from_matrix
+from inbetween.planner.arm import Arm
+from inbetween.planner.effector import effector_path, key_solutions
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keyframes import Clip, EffectorKey, Track
+from inbetween.planner.rotations import matrix_from_axis_angle, matrix_from_rpy, rpy_from_matrix
 
 __all__ = ["KeyReach", "RetargetResult", "load_joint_map", "retarget"]
 
@@ -250,8 +251,6 @@ def retarget(
 
 def _reach(clip: Clip, arm: Arm, task: str) -> tuple[KeyReach, ...]:
     """IK at every effector key, seeded as :func:`planner.effector.effector_channels` seeds."""
-    from planner.effector import effector_path, key_solutions
-
     path = effector_path(clip)
     out = []
     for i, target, r in key_solutions(arm, path, task if path.oriented else "position"):

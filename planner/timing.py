@@ -17,10 +17,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from planner.arm import Arm
-from planner.errors import PlannerError
-from planner.limits import LimitReport, Motion, Violation, as_sampler, check_limits
-from planner.trajectory import Trajectory
+from inbetween.planner.arm import Arm
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.limits import LimitReport, Motion, Violation, as_sampler, check_limits
+from inbetween.planner.trajectory import Trajectory
 
 __all__ = [
     "LimitReport",
@@ -166,6 +166,17 @@ class RetimeResult:
     authored span; ``stretches`` says which key intervals were slowed, by how much and why;
     ``report_after`` is the dense check of the retimed motion (in new time); ``ok`` is its
     verdict; ``why`` says in one line what could not be fixed (empty when ok).
+
+    Attributes:
+        ok: whether the retimed motion is within every limit.
+        time_map: the :class:`TimeMap` from new time to authored time, s.
+        duration_s: the new length of the authored span, s.
+        stretches: the slowed key intervals (authored time, s, and factor ``k``).
+        report_before: the :class:`LimitReport` of the motion as authored.
+        report_after: the :class:`LimitReport` of the retimed motion, in new time.
+        mode: ``"local"`` or ``"uniform"``.
+        why: what could not be fixed, one line; empty when ``ok``.
+        passes: the re-check/slow-down rounds run.
     """
 
     ok: bool

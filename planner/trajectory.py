@@ -8,16 +8,31 @@ streamer samples it at its send times, the timing checks scan it. Time is first:
 from __future__ import annotations
 
 import csv
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from planner.errors import PlannerError
-from planner.frozen import frozen_array
+from inbetween.planner.arrays import frozen_array
+from inbetween.planner.errors import PlannerError
 
-__all__ = ["Trajectory"]
+__all__ = ["Sampler", "Trajectory", "sample_times"]
+
+Sampler = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+"""A motion that can be evaluated at any times: ``sample(t) -> (q, qd, qdd)`` with ``t``
+``(n,)`` s and each output ``(n, n_joints)`` in rad, rad/s and rad/s² (a clip made continuous,
+a scripted hand's sway)."""
+
+
+def sample_times(duration_s: float, fps: float) -> np.ndarray:
+    """Frame times ``0, 1/fps, …`` up to and including ``duration_s``, s, shape ``(n,)``."""
+    n = int(math.floor(duration_s * fps + 1e-9))
+    t = np.arange(n + 1) / fps
+    if duration_s - t[-1] > 1e-9:
+        t = np.append(t, duration_s)
+    return t
 
 
 @dataclass(frozen=True, eq=False)

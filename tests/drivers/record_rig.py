@@ -6,10 +6,8 @@ from __future__ import annotations
 import math
 import time
 
-from drivers.driver_config import DriverConfig
-from drivers.dynamixel import DynamixelArm
-from drivers.hand import ScriptedHand, attach_hand
-from drivers.play import virtual_serial
+from inbetween.drivers.dynamixel import DriverConfig, DynamixelArm
+from inbetween.drivers.virtual import ScriptedHand, attach_hand, virtual_serial
 
 TICK_RAD = 2 * math.pi / 4096
 

@@ -7,12 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drivers.driver_config import DriverConfig
-from drivers.dynamixel import DynamixelArm
-from drivers.protocol import Inst, Packet, PacketParser
-from drivers.virtual import Fault, VirtualBus, VirtualServo
-from drivers.virtual_port import VirtualSerial
-from models import load_arm, load_hardware_map
+from inbetween.drivers.dynamixel import DriverConfig, DynamixelArm, Inst, Packet, PacketParser
+from inbetween.drivers.virtual import Fault, VirtualBus, VirtualSerial, VirtualServo
+from inbetween.models import load_arm, load_hardware_map
 
 BAUD_1M = 3  # Baud Rate item value for 1 Mbps
 

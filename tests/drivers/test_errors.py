@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from drivers.errors import DriverError, DriverTimeout
+from inbetween.drivers.errors import DriverError, DriverTimeout
 
 
 def test_driver_error_roots_subclass_the_builtins():

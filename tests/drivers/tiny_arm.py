@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.arm import Arm
+from inbetween.planner.arm import Arm
 
 STALL_NM = 1.5
 NO_LOAD_RAD_S = 6.0
@@ -73,7 +73,7 @@ def tiny_arm(tmp_path: Path, xml: str = TINY_XML, *, chain: object = None) -> Ar
 
 def smooth_move(q0, q1, duration_s: float, n: int = 200, hold_s: float = 0.0):
     """A cosine-eased move from ``q0`` to ``q1`` (rad) with exact velocities."""
-    from planner.trajectory import Trajectory
+    from inbetween.planner.trajectory import Trajectory
 
     q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
     t = np.linspace(0.0, duration_s, n)

@@ -1,12 +1,11 @@
 """The virtual bus behind the official dynamixel_sdk, on a fake clock: what the tests of
-drivers.virtual, drivers.virtual_servo and drivers.virtual_instructions build on."""
+drivers.virtual, drivers.virtual._servo and drivers.virtual._instructions build on."""
 
 from __future__ import annotations
 
 from dynamixel_sdk import PacketHandler, PortHandler
 
-from drivers.virtual import VirtualBus, VirtualServo
-from drivers.virtual_port import attach
+from inbetween.drivers.virtual import VirtualBus, VirtualServo, attach
 
 GOAL, PRESENT, TORQUE = 116, 132, 64
 

@@ -7,8 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from models import ARMS_DIR, builtin_arms, load_arm, load_hardware_map
-from models.hardware import load_servo_models
+from inbetween.models import ARMS_DIR, builtin_arms, load_arm, load_hardware_map
+from inbetween.models.hardware import load_servo_models
 
 ARMS = builtin_arms()
 

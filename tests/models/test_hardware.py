@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drivers.units import rad_from_ticks, ticks_from_rad
-from models import load_hardware_map
-from models.hardware import ServoSpec, load_servo_models
-from planner.errors import PlannerError
+from inbetween.drivers.dynamixel import rad_from_ticks, ticks_from_rad
+from inbetween.models import load_hardware_map
+from inbetween.models.hardware import ServoSpec, load_servo_models
+from inbetween.planner.errors import PlannerError
 
 GOOD = """
 arm = "two"
@@ -117,8 +117,8 @@ def test_missing_file_and_lookups(tmp_path: Path) -> None:
 
 
 def test_a_map_is_checked_against_the_arms_joints(tmp_path):
-    from models import load_arm
-    from models.hardware import load_hardware_for
+    from inbetween.models import load_arm
+    from inbetween.models.hardware import load_hardware_for
 
     arm = load_arm("desk6")
     assert load_hardware_for(arm, "desk6").joint_names == arm.joint_names
@@ -133,7 +133,7 @@ def test_a_map_is_checked_against_the_arms_joints(tmp_path):
 
 
 def test_a_written_map_reads_back_and_matches_the_shipped_format(tmp_path):
-    from models.hardware import hardware_map_toml
+    from inbetween.models.hardware import hardware_map_toml
 
     desk6 = load_hardware_map("desk6")
     text = hardware_map_toml(desk6)

@@ -9,11 +9,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from models import ARMS_DIR, builtin_arms, load_arm
-from models.loader import ACCELERATION_TORQUE_SHARE
-from planner.arm import Arm
-from planner.errors import PlannerError
-from planner.kinematics import Chain
+from inbetween.models import ARMS_DIR, builtin_arms, load_arm
+from inbetween.models.loader import ACCELERATION_TORQUE_SHARE
+from inbetween.planner.arm import Arm
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.kinematics import Chain
 
 OUTSIDE = """
 <mujoco>

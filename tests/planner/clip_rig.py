@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.arm import Arm
-from planner.clipfile import loads_clip
-from planner.keyframes import Clip
+from inbetween.planner.arm import Arm
+from inbetween.planner.clipfile import loads_clip
+from inbetween.planner.keyframes import Clip
 
 #: three joints at ±2 rad, home (0, 0.1, 0): the arm of the keys-and-easing tests
 TEST3 = Arm.from_limits("test3", ["a", "b", "c"], [-2.0, -2.0, -2.0], [2.0, 2.0, 2.0],

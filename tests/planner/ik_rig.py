@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.loader import load_arm
+from inbetween.models.loader import load_arm
 
 DESK6 = load_arm("desk6")
 OMX4 = load_arm("omx4")

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from planner.arm import Arm
-from planner.errors import PlannerError
+from inbetween.planner.arm import Arm
+from inbetween.planner.errors import PlannerError
 
 
 def test_defaults_fill_what_the_arm_does_not_say():

@@ -11,11 +11,11 @@ import pytest
 from clip_rig import ARM3 as ARM
 from clip_rig import assert_continuous, fd_check
 
-from planner.blend import additive_layer, crossfade, loop_motion, ramp, to_trajectory
-from planner.clipfile import dumps_clip, loads_clip
-from planner.errors import PlannerError
-from planner.keyframes import Clip, Key, Pose, Track, WeightTrack
-from planner.pipeline import clip_motion
+from inbetween.planner.blend import additive_layer, crossfade, loop_motion, ramp, to_trajectory
+from inbetween.planner.clipfile import dumps_clip, loads_clip
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keyframes import Clip, Key, Pose, Track, WeightTrack
+from inbetween.planner.pipeline import clip_motion
 
 
 def two_clips():

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import scipy.signal as ss
 
-from planner.cleanup import butterworth, clean_take, filtfilt
-from planner.errors import PlannerError
-from planner.trajectory import Trajectory
+from inbetween.planner.cleanup import butterworth, clean_take, filtfilt
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.trajectory import Trajectory
 
 RATE = 100.0
 

@@ -10,9 +10,9 @@ from clip_rig import REACH_LOOK, reach_look_clip
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.clipfile import dumps_clip, load_clip, loads_clip, save_clip
-from planner.errors import PlannerError
-from planner.keyframes import Clip, EaseSpan, EffectorKey, EffectorTrack, Key, Track
+from inbetween.planner.clipfile import dumps_clip, load_clip, loads_clip, save_clip
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keyframes import Clip, EaseSpan, EffectorKey, EffectorTrack, Key, Track
 
 FULL = """
 arm = "desk6"

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import BPoly, BSpline, CubicHermiteSpline, PchipInterpolator
 
-from planner.curves import (
+from inbetween.planner.curves import (
     _CHUNK,
     BEZIER,
     BSPLINE,
@@ -19,7 +19,7 @@ from planner.curves import (
     auto_slopes,
     build_curve,
 )
-from planner.errors import PlannerError
+from inbetween.planner.errors import PlannerError
 
 TOL = 1e-12
 

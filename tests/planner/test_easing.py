@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.curves import build_curve
-from planner.easing import EASINGS, TimeWarp, apply_chain_rule, ease
-from planner.errors import PlannerError
+from inbetween.planner.curves import build_curve
+from inbetween.planner.easing import EASINGS, TimeWarp, apply_chain_rule, ease
+from inbetween.planner.errors import PlannerError
 
 E, S = 10 * np.log(2.0), 1 / 1023.0  # expo: e = (exp(E·u) − 1)·S
 PI2, PI24 = np.pi / 2, np.pi**2 / 4

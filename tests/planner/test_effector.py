@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from models import load_arm
-from planner import loads_clip, plan
-from planner.effector import effector_path
-from planner.errors import PlannerError
-from planner.rotations import matrix_from_rpy
+from inbetween.models import load_arm
+from inbetween.planner import loads_clip, plan
+from inbetween.planner.effector import effector_path
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.rotations import matrix_from_rpy
 
 DESK6 = load_arm("desk6")
 
@@ -115,8 +115,8 @@ def test_degrees_in_the_file_are_radians_inside():
 
 
 def test_key_solutions_reach_every_key_seeded_by_the_key_before():
-    from planner import ik
-    from planner.effector import key_solutions
+    from inbetween.planner import ik
+    from inbetween.planner.effector import key_solutions
 
     clip = _clip(PICK.replace(', mode = "arc"', ""), solve="keys")
     path = effector_path(clip)

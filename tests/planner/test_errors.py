@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-import planner
-from planner.errors import PlannerError
+from inbetween import planner
+from inbetween.planner.errors import PlannerError
 
 
 def test_planner_error_is_a_value_error_and_the_package_exports_it():
@@ -17,7 +17,7 @@ def test_planner_error_is_a_value_error_and_the_package_exports_it():
 
 
 def test_a_planner_failure_is_caught_as_value_error():
-    from planner.arm import Arm
+    from inbetween.planner.arm import Arm
 
     with pytest.raises(ValueError) as e:
         Arm.from_limits("t", ["a"], [1.0], [0.0])

@@ -9,8 +9,8 @@ import pytest
 from clip_rig import TEST3 as ARM
 from clip_rig import clip as _clip
 
-from planner.errors import PlannerError
-from planner.pipeline import clip_motion, plan
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.pipeline import clip_motion, plan
 
 
 def test_easing_brings_the_joint_to_rest_at_both_keys_of_the_segment():
@@ -46,7 +46,7 @@ def test_a_span_must_start_and_end_at_keys():
 
 
 def test_key_marks_say_when_the_motion_passes_keys_inside_an_eased_span():
-    from planner.keycurves import key_marks
+    from inbetween.planner.keycurves import key_marks
 
     clip = _clip('[tracks.a]\nkeys = [[0, 0], [1, 20], [2, -20], [3, 0]]\nspans = [{ from = 0, to = 3, ease = "smoothstep" }]\n')
     times, values = key_marks(clip)["a"]

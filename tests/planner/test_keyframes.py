@@ -11,11 +11,19 @@ from clip_rig import REACH_LOOK, reach_look_clip
 from clip_rig import TEST3 as ARM
 from clip_rig import clip as _clip
 
-from planner.arm import Arm
-from planner.clipfile import loads_clip
-from planner.errors import PlannerError
-from planner.keyframes import Clip, EffectorKey, EffectorTrack, Key, Pose, Track, WeightTrack
-from planner.pipeline import clip_motion, plan
+from inbetween.planner.arm import Arm
+from inbetween.planner.clipfile import loads_clip
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keyframes import (
+    Clip,
+    EffectorKey,
+    EffectorTrack,
+    Key,
+    Pose,
+    Track,
+    WeightTrack,
+)
+from inbetween.planner.pipeline import clip_motion, plan
 
 
 def test_a_key_outside_the_limits_names_track_key_value_and_limit():

@@ -6,10 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from models import builtin_arms, load_arm
-from models.loader import chain_from_model
-from planner.errors import PlannerError
-from planner.kinematics import Chain, JointSpec, LinkSpec
+from inbetween.models import builtin_arms, load_arm
+from inbetween.models.loader import chain_from_model
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.kinematics import Chain, JointSpec, LinkSpec
 
 TOL = 1e-10
 

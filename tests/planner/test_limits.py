@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from planner.arm import Arm
-from planner.errors import PlannerError
-from planner.limits import check_limits
-from planner.trajectory import Trajectory
+from inbetween.planner.arm import Arm
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.limits import check_limits
+from inbetween.planner.trajectory import Trajectory
 
 A, W = 1.0, 3.0  # elbow_pitch: q = A sin(W t); peak |qd| = A W at t = n pi / W
 

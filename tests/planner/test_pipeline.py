@@ -9,9 +9,10 @@ import pytest
 from clip_rig import TEST3 as ARM
 from clip_rig import clip as _clip
 
-from planner.arm import Arm
-from planner.errors import PlannerError
-from planner.pipeline import clip_motion, plan, plan_retimed, sample_times
+from inbetween.planner.arm import Arm
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.pipeline import clip_motion, plan, plan_retimed
+from inbetween.planner.trajectory import sample_times
 
 
 def test_keys_are_hit_and_untracked_joints_hold_home():

@@ -11,11 +11,11 @@ import pytest
 from clip_rig import ARM3 as ARM
 from clip_rig import fd_check, reach_look_clip
 
-from planner.blend import ramp
-from planner.errors import PlannerError
-from planner.keycurves import joint_track_curve
-from planner.pipeline import clip_motion, plan
-from planner.pose_blend import clip_pose_blend, pose_blend
+from inbetween.planner.blend import ramp
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keycurves import joint_track_curve
+from inbetween.planner.pipeline import clip_motion, plan
+from inbetween.planner.pose_blend import clip_pose_blend, pose_blend
 
 
 def test_pose_blend_is_the_blend_shape_sum():
@@ -68,8 +68,8 @@ def test_pose_blend_function_and_its_errors():
 
 
 def test_example_values_on_desk6():
-    from models import load_arm
-    from planner.clipfile import load_clip
+    from inbetween.models import load_arm
+    from inbetween.planner.clipfile import load_clip
 
     clip = load_clip(Path(__file__).resolve().parents[2] / "examples" / "blend.toml")
     arm = load_arm("desk6")

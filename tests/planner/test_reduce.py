@@ -8,14 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from models import load_arm
-from planner.cleanup import clean_take
-from planner.clipfile import dumps_clip, loads_clip
-from planner.errors import PlannerError
-from planner.keycurves import joint_track_curve
-from planner.pipeline import plan
-from planner.reduce import reduce_keys
-from planner.trajectory import Trajectory
+from inbetween.models import load_arm
+from inbetween.planner.cleanup import clean_take
+from inbetween.planner.clipfile import dumps_clip, loads_clip
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.keycurves import joint_track_curve
+from inbetween.planner.pipeline import plan
+from inbetween.planner.reduce import reduce_keys
+from inbetween.planner.trajectory import Trajectory
 
 DESK6 = ("base_yaw", "shoulder_pitch", "elbow_pitch", "wrist_roll", "wrist_pitch", "tool_roll")
 

@@ -10,11 +10,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from models import load_arm
-from planner import Clip, EffectorKey, EffectorTrack, Key, PlannerError, Track, load_clip, plan
-from planner.clipfile import dumps_clip, loads_clip
-from planner.retarget import load_joint_map, retarget
-from planner.rotations import matrix_from_rpy
+from inbetween.models import load_arm
+from inbetween.planner import (
+    Clip,
+    EffectorKey,
+    EffectorTrack,
+    Key,
+    PlannerError,
+    Track,
+    load_clip,
+    plan,
+)
+from inbetween.planner.clipfile import dumps_clip, loads_clip
+from inbetween.planner.retarget import load_joint_map, retarget
+from inbetween.planner.rotations import matrix_from_rpy
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 OMX_AXIS, DESK_AXIS = (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)   # each arm's tool axis in its ee frame

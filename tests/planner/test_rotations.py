@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
-from planner import rotations as r
+from inbetween.planner import rotations as r
 
 RNG = np.random.default_rng(7)
 N = 500

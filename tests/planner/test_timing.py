@@ -9,11 +9,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.arm import Arm
-from planner.errors import PlannerError
-from planner.limits import check_limits
-from planner.timing import TimeMap, retime, sample
-from planner.trajectory import Trajectory
+from inbetween.planner.arm import Arm
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.limits import check_limits
+from inbetween.planner.timing import TimeMap, retime, sample
+from inbetween.planner.trajectory import Trajectory
 
 KEYS = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.errors import PlannerError
-from planner.trajectory import Trajectory
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.trajectory import Trajectory
 
 
 def _sine(n: int = 201) -> Trajectory:

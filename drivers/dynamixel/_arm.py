@@ -1,0 +1,423 @@
+"""A Dynamixel arm on one Protocol 2.0 bus, built on ``dynamixel-sdk``.
+
+:class:`DynamixelArm` owns one port (the SDK is not thread-safe: one thread per port), by
+name (``/dev/ttyUSB0``, ``COM3``, a pseudo-terminal) or as a pyserial-like object (the
+virtual bus's ``VirtualSerial``). It identifies the servos of a hardware map
+(:meth:`~DynamixelArm.scan`), prepares them with torque off (:meth:`~DynamixelArm.prepare`),
+then per cycle sends all goals in one Sync Write (:meth:`~DynamixelArm.write_goals`) and
+reads positions, velocities and current/load in one Sync Read
+(:meth:`~DynamixelArm.read_state`); :meth:`~DynamixelArm.health` reads one servo's Hardware
+Error Status and tripped Bus Watchdog. Goals are clamped to the joint limits and counted
+(:attr:`~DynamixelArm.clamp_counts`), never silent. As a context manager it always leaves
+the arm in its end state (``hold`` the last pose, ``limp`` torque off, ``home`` move home
+slowly, then hold). Addresses come from the SDK's control tables
+(:mod:`drivers.dynamixel._control_table`) for the model each servo reports; radians ↔ ticks
+follow the hardware map (:mod:`drivers.dynamixel._units`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+import dynamixel_sdk
+import numpy as np
+
+from inbetween.drivers.errors import DriverError
+
+from ._config import DriverConfig, EndReport
+from ._control_table import ControlTable, Item, load_control_table
+from ._scan import ScanResult, scan_port
+from ._sdk_port import (
+    TRIES,
+    SdkPort,
+    SerialLike,
+    open_port,
+    port_label,
+    read_item,
+    set_low_latency,
+    write_item,
+)
+from ._sync_read import Feedback, SyncReader, result_text
+from ._units import ticks_per_rad
+
+if TYPE_CHECKING:  # typing only: importing the models would import MuJoCo
+    from inbetween.models import HardwareMap, ServoSpec
+    from inbetween.planner import Arm
+
+__all__ = ["DynamixelArm", "smooth_move"]
+
+_POSITION_MODE = 3
+_DEFAULT_SLOW_RAD_S = 0.5  # home/soft moves when a joint's velocity limit is unknown
+
+
+def smooth_move(
+    q_from: np.ndarray, q_to: np.ndarray, velocity_limit: np.ndarray, speed_fraction: float,
+) -> tuple[float, Callable[[float], np.ndarray]]:
+    """A quintic smoothstep move ``q(s) = q0 + (q1 − q0)(10u³ − 15u⁴ + 6u⁵)``, ``u = s/T``;
+    its peak speed is ``1.875·|Δq|/T``; ``T`` is chosen so that no joint exceeds
+    ``speed_fraction`` of its velocity limit (0.5 rad/s where the limit is unknown).
+
+    Args:
+        q_from, q_to: poses, rad, ``(n_joints,)``.
+        velocity_limit: rad/s, ``(n_joints,)``.
+        speed_fraction: in (0, 1].
+    Returns:
+        ``(duration_s, q_at)`` where ``q_at(s)`` gives the pose (rad) at ``s`` seconds in,
+        held at ``q_to`` after ``duration_s``.
+    """
+    q0, q1 = np.array(q_from, dtype=float), np.array(q_to, dtype=float)
+    dq = q1 - q0
+    vmax = np.where(np.isfinite(velocity_limit), velocity_limit, _DEFAULT_SLOW_RAD_S)
+    duration = float(np.max(1.875 * np.abs(dq) / (speed_fraction * vmax), initial=0.0))
+
+    def q_at(s: float) -> np.ndarray:
+        if duration <= 0.0 or s >= duration:
+            return q1.copy()
+        u = max(s, 0.0) / duration
+        return q0 + dq * (u * u * u * (10.0 + u * (-15.0 + 6.0 * u)))
+
+    return duration, q_at
+
+
+class DynamixelArm:
+    """One arm on one bus: the servos of a hardware map, in the arm's joint order.
+
+    Args:
+        servos: hardware map entries (``HardwareMap.servos``); reordered to ``joint_names``.
+        joint_names: the joints, in the order every ``(n_joints,)`` array uses.
+        lower, upper: joint limits, rad, ``(n_joints,)``; every goal is clamped to them.
+        velocity_limit: rad/s, ``(n_joints,)`` (slow moves use a fraction of it).
+        home: the home pose, rad, ``(n_joints,)``.
+        port: a port name or a pyserial-like object (:class:`~drivers.dynamixel.SerialLike`:
+            ``read``, ``write``, ``in_waiting``, ``reset_input_buffer``, ``close``).
+        config: :class:`DriverConfig`.
+    """
+
+    def __init__(self, servos: Sequence[ServoSpec], joint_names: Sequence[str],
+                 lower: Sequence[float] | np.ndarray, upper: Sequence[float] | np.ndarray,
+                 velocity_limit: Sequence[float] | np.ndarray, home: Sequence[float] | np.ndarray,
+                 port: str | SerialLike, config: DriverConfig | None = None) -> None:
+        by_joint = {s.joint: s for s in servos}
+        missing = [j for j in joint_names if j not in by_joint]
+        if missing:
+            raise DriverError(f"hardware map: no servo for joint(s) {', '.join(missing)}")
+        self.servos = tuple(by_joint[j] for j in joint_names)
+        self.joint_names = tuple(joint_names)
+        self.ids = tuple(int(s.id) for s in self.servos)
+        self.config = config or DriverConfig()
+        n = len(self.servos)
+        self.lower, self.upper, self.velocity_limit, self.home = (
+            np.array(x, dtype=float).reshape(n) for x in (lower, upper, velocity_limit, home))
+        self.tables = tuple(load_control_table(s.model) for s in self.servos)
+        # Vectorised form of drivers.dynamixel._units (ticks = zero + scale·q).
+        self._zero = np.array([s.zero_ticks for s in self.servos], dtype=float)
+        self._scale = np.array([ticks_per_rad(s) for s in self.servos])
+        self._goal = self._shared_item("Goal Position")
+        self.clamp_counts = np.zeros(n, dtype=np.int64)
+        self.last_goal_rad: np.ndarray | None = None
+        self.notes: list[str] = []
+        self.port_name = port_label(port)
+        self._ser = None if isinstance(port, str) else port
+        self.port: SdkPort | None = None
+        self.ph = dynamixel_sdk.PacketHandler(2.0)
+        self._sw: dynamixel_sdk.GroupSyncWrite | None = None
+        self._reader: SyncReader | None = None
+        self._finished = False
+        self.torque_on = False
+        self.watchdog_ms = 0  # the Bus Watchdog armed on every servo, ms (0 = disarmed)
+
+    # -- connection ----------------------------------------------------------------------
+
+    @classmethod
+    def from_hardware_map(cls, hardware: HardwareMap, arm: Arm, port: str | SerialLike,
+                          config: DriverConfig | None = None) -> DynamixelArm:
+        """The arm of ``models.load_hardware_map`` + ``models.load_arm`` results.
+
+        Args:
+            hardware: the arm's hardware map (its servos).
+            arm: the arm (joint names and order, limits in rad, velocity limits in rad/s,
+                home pose in rad).
+            port: a port name or a pyserial-like object.
+            config: wire settings and end state (None: the defaults).
+
+        Returns:
+            The driver, not yet open.
+        """
+        return cls(hardware.servos, arm.joint_names, arm.lower, arm.upper,
+                   arm.velocity_limit, arm.home, port, config)
+
+    def open(self) -> DynamixelArm:
+        """Open the port at ``config.baud``; set low latency and the SDK's latency allowance."""
+        self.port = open_port(self._ser if self._ser is not None else self.port_name,
+                              self.port_name, self.config.baud, self.config.latency_timer_ms)
+        if self.config.low_latency:
+            note = set_low_latency(self.port, self.port_name)
+            if note:
+                self.notes.append(note)
+        self._sw = dynamixel_sdk.GroupSyncWrite(
+            self.port, self.ph, self._goal.address, self._goal.size)
+        for i in self.ids:
+            self._sw.addParam(i, bytes(self._goal.size))
+        items = {"position": self._shared_item("Present Position")}
+        if self.config.read_velocity:
+            items["velocity"] = self._shared_item("Present Velocity")
+            # XM report current, XL load, at the same address: read either as "effort".
+            items["effort"] = self._shared_item(("Present Current", "Present Load"))
+        vel_unit = np.array([t.velocity_rad_s_per_unit if "Present Velocity" in t.unit_info
+                             else math.nan for t in self.tables])
+        signed_ratio = np.array([s.gear_ratio * s.direction for s in self.servos])
+        self._reader = SyncReader(
+            self.port, self.ph, self.ids, items, fast=self.config.fast_sync_read,
+            zero_ticks=self._zero, scale=self._scale, vel_unit=vel_unit, gear_ratio=signed_ratio)
+        return self
+
+    def close(self) -> None:
+        if self.port is not None and self.port.is_open:
+            self.port.closePort()
+
+    def __enter__(self) -> DynamixelArm:
+        if self.port is None:
+            self.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        try:
+            self.finish()
+        finally:
+            self.close()
+
+    def _shared_item(self, name: str | tuple[str, ...]) -> Item:
+        """The item every servo has at the same address (the first of ``name`` each has)."""
+        names = (name,) if isinstance(name, str) else name
+        chosen = [t.item(next((n for n in names if t.has(n)), names[0])) for t in self.tables]
+        if len({(i.address, i.size) for i in chosen}) != 1:
+            where = sorted({(i.name, i.address, i.size) for i in chosen})
+            raise DriverError(f"servos {self.ids}: {name!r} sits at different addresses "
+                              f"({where}); one sync packet cannot reach all")
+        return chosen[0]
+
+    # -- small reads and writes ----------------------------------------------------------
+
+    def _write(self, servo_id: int, table: ControlTable, name: str, value: int) -> None:
+        write_item(self.port, self.ph, self.port_name, servo_id, table, name, value)
+
+    def _read(self, servo_id: int, table: ControlTable, name: str, signed: bool = False) -> int:
+        return read_item(self.port, self.ph, self.port_name, servo_id, table, name, signed)
+
+    def _each(self, action: Callable[[int, ControlTable], None]) -> None:
+        for servo_id, table in zip(self.ids, self.tables, strict=True):
+            action(servo_id, table)
+
+    # -- identify and prepare ------------------------------------------------------------
+
+    def scan(self, ids: Sequence[int] | None = None) -> ScanResult:
+        """Ping ``ids`` (default: the map's) and compare with the map: an inspectable result."""
+        return scan_port(self.port, self.ph, self.port_name, ids if ids is not None else self.ids,
+                         expected={s.id: s.model for s in self.servos})
+
+    def prepare(self) -> None:
+        """Torque off; return delay, position mode, profile; watchdog cleared; goal = present;
+        torque on. Tightens the joint limits to each servo's Min/Max Position Limit."""
+        cfg = self.config
+        timed = cfg.profile == "period"
+        period_ms = round(cfg.profile_period_s * 1000) if timed else 0
+        self._each(lambda i, t: self._write(i, t, "Torque Enable", 0))
+        self.torque_on = False
+        for j, (servo_id, table) in enumerate(zip(self.ids, self.tables, strict=True)):
+            if self._read(servo_id, table, "Status Return Level") < 1:
+                raise DriverError(f"{self.port_name}: servo ID {servo_id}: Status Return Level 0 "
+                                  f"answers pings only; set it to 1 or 2")
+            self._write(servo_id, table, "Return Delay Time", cfg.return_delay_us // 2)
+            self._write(servo_id, table, "Operating Mode", _POSITION_MODE)
+            drive = self._read(servo_id, table, "Drive Mode")
+            self._write(servo_id, table, "Drive Mode", (drive | 4) if timed else (drive & ~4))
+            self._write(servo_id, table, "Profile Acceleration", period_ms // 4)
+            self._write(servo_id, table, "Profile Velocity", period_ms)
+            self._write(servo_id, table, "Bus Watchdog", 0)
+            self.watchdog_ms = 0
+            self._tighten_limits(j, servo_id, table)
+        present = self.read_state(check=True).position_rad
+        q = np.clip(present, self.lower, self.upper)
+        self._send(q)
+        self.last_goal_rad = q
+        self._each(lambda i, t: self._write(i, t, "Torque Enable", 1))
+        self.torque_on = True
+        self._finished = False
+
+    def _tighten_limits(self, j: int, servo_id: int, table: ControlTable) -> None:
+        lo_t = self._read(servo_id, table, "Min Position Limit", signed=True)
+        hi_t = self._read(servo_id, table, "Max Position Limit", signed=True)
+        z, c = self._zero[j], self._scale[j]
+        ends = sorted(((lo_t - z) / c, (hi_t - z) / c))
+        lo, hi = max(self.lower[j], ends[0]), min(self.upper[j], ends[1])
+        if lo > hi:
+            raise DriverError(
+                f"joint {self.joint_names[j]} (servo ID {servo_id}): joint limits "
+                f"[{self.lower[j]:.4f}, {self.upper[j]:.4f}] rad lie outside the servo's "
+                f"position limits [{ends[0]:.4f}, {ends[1]:.4f}] rad")
+        if (lo, hi) != (self.lower[j], self.upper[j]):
+            self.notes.append(
+                f"joint {self.joint_names[j]} (servo ID {servo_id}): limits narrowed to "
+                f"the servo's position limits [{lo:.4f}, {hi:.4f}] rad")
+            self.lower[j], self.upper[j] = lo, hi
+
+    def arm_watchdog(self) -> None:
+        """Arm the Bus Watchdog (``config.watchdog_s``) on every servo, just before streaming."""
+        units = round(self.config.watchdog_s / 0.02)
+        self._each(lambda i, t: self._write(i, t, "Bus Watchdog", units))
+        self.watchdog_ms = units * 20
+
+    # -- the cycle -----------------------------------------------------------------------
+
+    def goal_ticks(self, q_rad: np.ndarray) -> np.ndarray:
+        """Ticks (int64, ``(n_joints,)``) for joint angles ``q_rad`` (rad), unclamped."""
+        return np.rint(self._zero + self._scale * q_rad).astype(np.int64)
+
+    def write_goals(self, q_rad: np.ndarray) -> np.ndarray:
+        """Clamp ``q_rad`` (rad, ``(n_joints,)``) to the limits and send it in one Sync Write.
+
+        Returns the goals actually sent (rad, ``(n_joints,)``); clamped joints are counted in
+        :attr:`clamp_counts` and flagged in :attr:`last_clamped`.
+        """
+        q = np.minimum(np.maximum(q_rad, self.lower), self.upper)
+        clamped = q != q_rad
+        if clamped.any():
+            self.clamp_counts += clamped
+        self.last_clamped = clamped
+        self._send(q)
+        self.last_goal_rad = q
+        return q
+
+    def _send(self, q: np.ndarray) -> None:
+        sw = self._sw
+        size = self._goal.size
+        for servo_id, t in zip(self.ids, self.goal_ticks(q).tolist(), strict=True):
+            sw.data_dict[servo_id] = t.to_bytes(size, "little", signed=True)
+        sw.is_param_changed = True
+        res = sw.txPacket()
+        if res != dynamixel_sdk.COMM_SUCCESS:
+            raise DriverError(f"{self.port_name}: sync write of goals failed: "
+                              f"{result_text(self.ph, res, 0)}")
+
+    def read_state(self, check: bool = False) -> Feedback:
+        """One Sync Read of position (+ velocity, current/load). Never raises for a silent or
+        faulted servo unless ``check``: the :class:`Feedback` says which servo and what."""
+        fb = self._reader.read()
+        if check and not fb.ok:
+            raise DriverError(f"{self.port_name}: {fb.message(self.joint_names)}")
+        return fb
+
+    def joint_of(self, servo_id: int) -> str:
+        """The joint that servo ``servo_id`` drives (a ValueError for an ID not on the arm)."""
+        return self.joint_names[self.ids.index(servo_id)]
+
+    def silent_ids(self) -> tuple[int, ...]:
+        """The servos that do not answer one ping, in joint order (where a lost combined reply
+        or a run of failed reads names nobody)."""
+        return tuple(i for i in self.ids
+                     if self.ph.ping(self.port, i)[1] != dynamixel_sdk.COMM_SUCCESS)
+
+    def hardware_error(self, servo_id: int) -> int:
+        """One servo's Hardware Error Status bits (a DriverError if it does not answer)."""
+        return self._read(servo_id, self.tables[self.ids.index(servo_id)], "Hardware Error Status")
+
+    def health(self, servo_id: int) -> tuple[int, bool]:
+        """``(Hardware Error Status bits, Bus Watchdog tripped)`` of one servo in ONE read that
+        spans both items while the watchdog is armed (tripped, it reads -1 and the servo
+        refuses goals, which a Sync Write never tells). A DriverError if it does not answer."""
+        table = self.tables[self.ids.index(servo_id)]
+        if not self.watchdog_ms:
+            return self._read(servo_id, table, "Hardware Error Status"), False
+        items = (table.item("Hardware Error Status"), table.item("Bus Watchdog"))
+        start = min(it.address for it in items)
+        length = max(it.address + it.size for it in items) - start
+        for _ in range(TRIES):
+            data, res, err = self.ph.readTxRx(self.port, servo_id, start, length)
+            if res == dynamixel_sdk.COMM_SUCCESS:
+                break
+        if res != dynamixel_sdk.COMM_SUCCESS or (err & 0x7F):
+            raise DriverError(f"{self.port_name}: servo ID {servo_id}: read Hardware Error "
+                              f"Status and Bus Watchdog: {result_text(self.ph, res, err)}")
+        status, watchdog = (int.from_bytes(bytes(data[it.address - start:][:it.size]), "little")
+                            for it in items)
+        return status, watchdog == (1 << 8 * items[1].size) - 1  # -1: tripped
+
+    def poll_hardware_errors(self) -> dict[int, int]:
+        """Hardware Error Status of every servo, ``{id: bits}`` (bits 0 voltage, 2 overheating,
+        3 encoder, 4 shock, 5 overload); a servo that does not answer raises a DriverError."""
+        pairs = zip(self.ids, self.tables, strict=True)
+        return {i: self._read(i, t, "Hardware Error Status") for i, t in pairs}
+
+    def reboot(self, servo_id: int) -> None:
+        """Reboot a faulted servo and restore its streaming setup (torque back on if it was)."""
+        j = self.ids.index(servo_id)
+        res, err = self.ph.reboot(self.port, servo_id)
+        if res != dynamixel_sdk.COMM_SUCCESS:
+            raise DriverError(f"{self.port_name}: servo ID {servo_id}: reboot: "
+                              f"{result_text(self.ph, res, err)}")
+        table = self.tables[j]
+        deadline = time.monotonic() + 1.0
+        while True:  # a real servo needs a moment before it answers again
+            _, res, _ = self.ph.ping(self.port, servo_id)
+            if res == dynamixel_sdk.COMM_SUCCESS or time.monotonic() > deadline:
+                break
+            time.sleep(0.01)
+        present = self._read(servo_id, table, "Present Position", signed=True)
+        self._write(servo_id, table, "Goal Position", present)
+        if self.torque_on:
+            self._write(servo_id, table, "Torque Enable", 1)
+
+    # -- ending --------------------------------------------------------------------------
+
+    def finish(self, end_state: str | None = None) -> EndReport:
+        """Leave the arm in ``end_state`` (default ``config.end_state``); idempotent.
+
+        Every servo is tried even if one fails (a limp arm must not keep one servo stiff);
+        the watchdog is cleared first so that a held pose stays held. ``home`` falls back to
+        ``hold`` when the bus does not answer.
+        """
+        state = end_state or self.config.end_state
+        if self._finished or self.port is None or not self.port.is_open:
+            return EndReport(state, True, ("already finished",) if self._finished else ())
+        notes: list[str] = []
+
+        def each(name: str, value: int) -> None:
+            for i, t in zip(self.ids, self.tables, strict=True):
+                try:
+                    self._write(i, t, name, value)
+                except DriverError as e:
+                    notes.append(str(e))
+
+        each("Bus Watchdog", 0)
+        self.watchdog_ms = 0
+        if state == "home" and self.torque_on:
+            try:
+                self.move_to(self.home, self.config.home_speed_fraction)
+            except DriverError as e:
+                notes.append(f"home: {e}; holding where it is")
+        if state == "limp":
+            each("Torque Enable", 0)
+            self.torque_on = False
+        self._finished = True
+        return EndReport(state, not notes, tuple(notes))
+
+    def move_to(self, q_target: np.ndarray, speed_fraction: float) -> float:
+        """Move slowly from the present pose to ``q_target`` (rad) with a smooth profile at
+        ``speed_fraction`` of the velocity limits; blocks; returns the move's duration, s."""
+        q0 = self.read_state(check=True).position_rad
+        duration, q_at = smooth_move(q0, np.clip(q_target, self.lower, self.upper),
+                                     self.velocity_limit, speed_fraction)
+        period = 1.0 / self.config.home_rate_hz
+        t0 = time.monotonic()
+        k = 0
+        while True:
+            s = time.monotonic() - t0
+            self.write_goals(q_at(s))
+            if s >= duration:
+                return duration
+            k += 1
+            time.sleep(max(0.0, t0 + k * period - time.monotonic()))
+

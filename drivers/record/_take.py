@@ -1,0 +1,324 @@
+"""Motion capture on the servos: teach by demonstration (a take).
+
+**A take** (:func:`record_take`): the arm goes limp (torque off) so a hand can move it;
+the present positions of every servo are read in one Sync Read per sample at a steady rate
+(absolute deadlines on ``time.monotonic``, as in :mod:`drivers.stream`: a late sample does
+not shift the ones after it), converted to radians through the hardware map, and each
+sample goes to disk as it arrives: a CSV ``t,<joint names…>`` in seconds and radians, the
+format of ``inbetween plan``'s output, so ``planner.Trajectory.load_csv`` reads a take.
+The file is written by :class:`drivers.stream._log.RowLog` (header at once, whole rows
+flushed every ``flush_s``, fsync at the end): a crash or Ctrl-C loses at most the last
+``flush_s`` of samples and the file is always readable. A failed read is retried within
+the sample (``retries``) and within a budget for the take; a servo that stays silent ends
+the take with a message that names it, and the samples so far stay in the file.
+
+Teach by poses (:mod:`drivers.record._poses`) reads the arm through the same
+:class:`PositionReader` after the same :func:`go_limp`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import dynamixel_sdk
+import numpy as np
+
+from inbetween.drivers.dynamixel import DynamixelArm
+from inbetween.drivers.errors import DriverError
+from inbetween.drivers.stream import RowLog, sleep_until
+
+__all__ = [
+    "PositionReader",
+    "TakeProgress",
+    "RecordConfig",
+    "TakeSummary",
+    "go_limp",
+    "record_take",
+    "take_row",
+]
+
+TakeProgress = Callable[[float, float], None]
+"""``progress(elapsed_s, total_s)``; ``total_s`` is ``inf`` for a take without a duration."""
+
+
+@dataclass(frozen=True)
+class RecordConfig:
+    """How to record a take.
+
+    Attributes:
+        rate_hz: samples per second.
+        duration_s: the take's length, s; None: until ``stop()`` says so or Ctrl-C.
+        retries: re-reads of one sample before its servo is judged gone.
+        retry_budget: failed reads tolerated over the whole take.
+        flush_s: samples reach the disk at least this often, s.
+        spin_s: the last part of each wait is a busy spin this long, s.
+    """
+
+    rate_hz: float = 100.0
+    duration_s: float | None = None
+    retries: int = 3
+    retry_budget: int = 50
+    flush_s: float = 0.05
+    spin_s: float = 0.001
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise DriverError(f"record config: rate_hz {self.rate_hz} must be positive")
+        if self.duration_s is not None and not (math.isfinite(self.duration_s)
+                                                and self.duration_s > 0):
+            raise DriverError(f"record config: duration_s {self.duration_s} must be positive")
+        if self.retries < 0 or self.retry_budget < 0:
+            raise DriverError("record config: retries and retry_budget must be >= 0")
+        if not self.flush_s > 0:
+            raise DriverError(f"record config: flush_s {self.flush_s} must be positive")
+
+
+@dataclass(frozen=True)
+class TakeSummary:
+    """A take in numbers. Times in s unless the name says ms.
+
+    ``stop_reason``: ``completed`` (the duration ran out), ``stopped`` (``stop()`` said so),
+    ``interrupted`` (Ctrl-C) or ``fault`` (``fault`` says what; ``fault_servo_id`` names the
+    servo when one can be named). ``t0_s``: ``time.monotonic()`` of the first deadline
+    (time 0 of the file). ``jitter_*_ms``: read time minus deadline. ``skipped_samples``:
+    samples lost to failed reads while every servo still answered (the take goes on).
+
+    Attributes:
+        ok: the take ended as asked (``completed`` or ``stopped``).
+        stop_reason: why it ended (above).
+        path: the CSV written.
+        joint_names: the columns after ``t``, in the arm's order.
+        samples: rows written.
+        duration_s: time of the last row, s (0 without rows).
+        rate_hz, achieved_rate_hz: the scheduled sample rate and the one achieved, Hz.
+        jitter_p99_ms, jitter_max_ms: read-time jitter, 99th percentile and maximum, ms.
+        missed_deadlines: deadlines skipped because a sample ran more than a period late.
+        read_failures: failed reads over the take.
+        t0_s: time 0 of the file (above), s.
+        skipped_samples: samples lost (above).
+        fault: one line on what stopped the take, when ``stop_reason`` is ``fault``.
+        fault_servo_id: the bus ID of the servo at fault, if one can be named.
+        notes: what did not go to plan, one line each.
+    """
+
+    ok: bool
+    stop_reason: str
+    path: str
+    joint_names: tuple[str, ...]
+    samples: int
+    duration_s: float
+    rate_hz: float
+    achieved_rate_hz: float
+    jitter_p99_ms: float
+    jitter_max_ms: float
+    missed_deadlines: int
+    read_failures: int
+    t0_s: float
+    skipped_samples: int = 0
+    fault: str | None = None
+    fault_servo_id: int | None = None
+    notes: tuple[str, ...] = ()
+
+    @property
+    def exit_code(self) -> int:
+        return {"completed": 0, "stopped": 0, "interrupted": 130}.get(self.stop_reason, 1)
+
+    @property
+    def message(self) -> str:
+        """One line: how the take ended and where it is."""
+        kept = f"{self.samples} samples ({self.duration_s:.2f} s) in {self.path}"
+        if self.fault:
+            return f"take stopped: {self.fault}; kept {kept}"
+        if self.stop_reason == "interrupted":
+            return f"take interrupted; kept {kept}"
+        return (f"recorded {kept} at {self.achieved_rate_hz:.1f} Hz, jitter p99 "
+                f"{self.jitter_p99_ms:.3f} ms, {self.missed_deadlines} missed deadlines")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["joint_names"], d["notes"] = list(self.joint_names), list(self.notes)
+        d["message"], d["exit_code"] = self.message, self.exit_code
+        return d
+
+
+class PositionReader:
+    """Reads the arm's positions with retries; counts failures; names a silent servo."""
+
+    def __init__(self, arm: DynamixelArm, config: RecordConfig,
+                 clock: Callable[[], float]) -> None:
+        self.arm, self.cfg, self.clock = arm, config, clock
+        self.failures = 0
+        self.alerted: set[int] = set()
+        self.notes: list[str] = []
+        self.fault: str | None = None
+        self.fault_id: int | None = None
+        self.skipped = 0
+
+    def read(self) -> tuple[float, np.ndarray] | None:
+        """``(read time, positions rad (n_joints,))``; None when the sample is lost: then
+        :attr:`fault` is set if the take must stop (a servo no longer answers a ping, or
+        the budget is spent), else the sample is only skipped (every servo still answers:
+        the reads lost a race with the port's timeout, e.g. on a loaded host)."""
+        arm = self.arm
+        fb = None
+        for _ in range(self.cfg.retries + 1):
+            t = self.clock()
+            fb = arm.read_state()
+            q = fb.position_rad
+            if fb.result == dynamixel_sdk.COMM_SUCCESS and np.all(np.isfinite(q)):
+                # A limp arm's positions are good even when a servo raises its Alert (a
+                # hardware error stops the motor, not the encoder): say so once per servo.
+                for i in set(fb.alert_ids) - self.alerted:
+                    self.alerted.add(i)
+                    self.notes.append(f"servo ID {i} (joint {arm.joint_of(i)}) reports a "
+                                      "hardware error; its positions are still recorded")
+                return t, q
+            self.failures += 1
+            if self.failures > self.cfg.retry_budget:
+                self.fault = (f"{arm.port_name}: {fb.message(arm.joint_names)}: "
+                              f"{self.failures} failed reads in this take "
+                              f"(budget {self.cfg.retry_budget})")
+                self.fault_id = fb.failed_id
+                return None
+        silent = arm.silent_ids()
+        if silent:
+            self.skipped -= 1
+            self.fault_id = silent[0]
+            self.fault = (f"{arm.port_name}: servo ID {silent[0]} (joint "
+                          f"{arm.joint_of(silent[0])}) stopped answering "
+                          f"({self.cfg.retries + 1} reads in a row failed)")
+        self.skipped += 1
+        if not silent and len(self.notes) < 10:
+            self.notes.append(f"a sample was skipped after {self.cfg.retries + 1} failed reads "
+                              f"({fb.message(arm.joint_names)}); every servo answers a ping")
+        return None
+
+
+def go_limp(arm: DynamixelArm) -> None:
+    """Set the bus up as for streaming (``arm.prepare``: Return Delay Time from the driver
+    config, the joint limits narrowed to the servos' own), then torque off. ``prepare``
+    holds the present pose for a moment: the arm does not move, then it is free.
+
+    Args:
+        arm: an open arm; its ``notes`` get what the end report says.
+    """
+    arm.prepare()
+    end = arm.finish("limp")
+    arm.notes.extend(end.notes)
+
+
+def take_row(t_s: float, q: np.ndarray) -> str:
+    """One CSV row of a take: ``t_s`` (s), then the positions ``q`` (rad, ``(n_joints,)``)."""
+    return f"{t_s:.6f}," + ",".join(f"{x:.9g}" for x in q.tolist())
+
+
+def record_take(
+    arm: DynamixelArm,
+    path: str | Path,
+    config: RecordConfig | None = None,
+    *,
+    stop: Callable[[], bool] | None = None,
+    progress: TakeProgress | None = None,
+    clock: Callable[[], float] = time.monotonic,
+) -> TakeSummary:
+    """Make ``arm`` limp and record its joints to ``path`` until the duration, ``stop()``
+    (asked after every sample), a fault or Ctrl-C ends the take.
+
+    ``arm`` must be open (scanned is wise); it is prepared as for streaming, then left limp
+    (``arm.finish("limp")``: the watchdog cleared, torque off on every servo; a servo that
+    cannot be set up is a fault of the take). The CSV has the header
+    ``t,<arm.joint_names…>`` and one row per sample: time since the first deadline, s,
+    then positions, rad. Never raises for a bus fault or Ctrl-C: the summary says.
+
+    Args:
+        arm: an open arm (left limp).
+        path: the CSV to write (replaced if it exists).
+        config: rate, duration, retries and flushing (default ``RecordConfig()``).
+        stop: asked after every sample; True ends the take (``stopped``).
+        progress: called after every sample as ``progress(elapsed_s, total_s)``.
+        clock: the time source, s (default ``time.monotonic``).
+    Returns:
+        the take in numbers: samples, rate, jitter, failures, how it ended, where it is.
+    """
+    cfg = config or RecordConfig()
+    path = Path(path)
+    period = 1.0 / cfg.rate_hz
+    n_max = (None if cfg.duration_s is None
+             else int(math.floor(cfg.duration_s * cfg.rate_hz + 1e-9)) + 1)
+    total = cfg.duration_s if cfg.duration_s is not None else math.inf
+    flush_every = max(1, int(cfg.flush_s * cfg.rate_hz))
+    log = RowLog(path, ["t", *arm.joint_names], flush_every)
+    reader = PositionReader(arm, cfg, clock)
+    jitter: list[float] = []
+    t_last = 0.0
+    missed = 0
+    stop_reason = "completed"
+    spin, sleep = cfg.spin_s, time.sleep
+    k = 0
+    try:
+        go_limp(arm)
+    except DriverError as e:
+        reader.fault = str(e)
+        n_max = 0
+    notes = list(arm.notes)
+    t0 = clock()
+    try:
+        while n_max is None or k < n_max:
+            deadline = t0 + k * period
+            sleep_until(deadline, spin, clock, sleep)
+            got = reader.read()
+            if got is None and reader.fault is not None:
+                stop_reason = "fault"
+                break
+            if got is not None:
+                t_read, q = got
+                t_last = t_read - t0
+                jitter.append(t_read - deadline)
+                log.write_row(take_row(t_last, q))
+            if progress is not None:
+                progress(t_last, total)
+            if stop is not None and stop():
+                stop_reason = "stopped"
+                break
+            k += 1
+            late = clock() - (t0 + k * period)
+            if late > period:  # more than a period behind: skip the missed deadlines
+                skip = int(late / period)
+                if n_max is not None:  # but never the last: the take spans its duration
+                    skip = max(0, min(skip, n_max - 1 - k))
+                missed += skip
+                k += skip
+    except KeyboardInterrupt:
+        stop_reason = "interrupted"
+    except DriverError as e:  # the port itself failed (unplugged adapter)
+        reader.fault = str(e)
+    finally:
+        log.close()
+    if reader.fault is not None:
+        stop_reason = "fault"
+    n = log.rows
+    j_ms = np.array(jitter) * 1e3 if jitter else np.zeros(1)
+    return TakeSummary(
+        ok=stop_reason in ("completed", "stopped"),
+        stop_reason=stop_reason,
+        path=str(path),
+        joint_names=tuple(arm.joint_names),
+        samples=n,
+        duration_s=t_last if n else 0.0,
+        rate_hz=cfg.rate_hz,
+        achieved_rate_hz=(n - 1) / t_last if n > 1 and t_last > 0 else 0.0,
+        jitter_p99_ms=float(np.percentile(j_ms, 99)),
+        jitter_max_ms=float(j_ms.max()),
+        missed_deadlines=missed,
+        read_failures=reader.failures,
+        t0_s=t0,
+        skipped_samples=reader.skipped,
+        fault=reader.fault if stop_reason == "fault" else None,
+        fault_servo_id=reader.fault_id if stop_reason == "fault" else None,
+        notes=tuple(notes + reader.notes),
+    )

@@ -1,0 +1,368 @@
+"""Stream a trajectory to a :class:`~drivers.dynamixel.DynamixelArm` in real time.
+
+Cycle ``k`` is due at ``t0 + k / rate`` on ``time.monotonic`` (absolute deadlines: an
+early or late cycle does not shift the ones after it); the loop sleeps until about a
+millisecond before the deadline, then spins. The trajectory is sampled at the *actual*
+send time, so a late cycle sends the pose that is due then, not a stale one. A cycle that
+falls more than a period behind skips the deadlines it missed (counted) instead of
+bunching up.
+
+Before the clip, a soft start reads the present pose and moves to the clip's first pose
+with a quintic smoothstep at a fraction of the velocity limits: the arm never jumps.
+
+Faults: failed reads are retried within a budget; too many in a row, a servo that stays
+silent, a hardware error or a tripped bus watchdog (the host stalled longer than the
+watchdog time: the servo stopped and refuses goals) stops the stream, leaves the arm in its
+end state and says which servo and what happened. Ctrl-C does the same, cleanly. Every
+cycle goes to a CSV log as it happens (:mod:`drivers.stream._log`); a
+:class:`~drivers.stream._summary.StreamSummary` sums the run up.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import dynamixel_sdk
+import numpy as np
+
+from inbetween.drivers.dynamixel import (
+    END_STATES,
+    DynamixelArm,
+    Feedback,
+    describe_hardware_error,
+    smooth_move,
+)
+from inbetween.drivers.errors import DriverError
+from inbetween.planner.trajectory import Trajectory
+
+from ._log import CycleLog
+from ._summary import StreamFault, StreamSummary, summarise
+
+__all__ = ["StreamProgress", "StreamConfig", "sleep_until", "stream"]
+
+StreamProgress = Callable[[str, float, float], None]
+"""``progress(phase, elapsed_s, total_s)``: phase ``"soft_start"`` or ``"clip"``."""
+
+_FAILURE_KIND = {dynamixel_sdk.COMM_RX_TIMEOUT: "silent", dynamixel_sdk.COMM_RX_CORRUPT: "corrupt"}
+
+
+@dataclass(frozen=True)
+class StreamConfig:
+    """How to stream.
+
+    Attributes:
+        rate_hz: goal packets per second.
+        feedback_every: read positions every k-th cycle (1 = every cycle).
+        error_poll_s: read every servo's Hardware Error Status (and its Bus Watchdog, while
+            armed: a tripped one stops the stream) once in this time, s (one servo at a
+            time, one read, round robin; 0 = never);
+            the Alert bit of each read's status bytes is checked every read regardless.
+        soft_start_speed_fraction: fraction of each joint's velocity limit for the soft start.
+        max_consecutive_failures: failed reads in a row tolerated before stopping.
+        retry_budget: failed reads tolerated in a whole run before stopping.
+        spin_s: the last part of each wait is a busy spin this long, s (sleep overshoots).
+        log_path: CSV log of every cycle (None = no log).
+        log_flush_every: flush the log every this many cycles (fsync'd on stop).
+        end_state: ``hold``, ``limp`` or ``home``; None = the driver's configured end state.
+    """
+
+    rate_hz: float = 100.0
+    feedback_every: int = 1
+    error_poll_s: float = 0.5
+    soft_start_speed_fraction: float = 0.25
+    max_consecutive_failures: int = 3
+    retry_budget: int = 50
+    spin_s: float = 0.001
+    log_path: str | Path | None = None
+    log_flush_every: int = 1
+    end_state: str | None = None
+
+    def __post_init__(self) -> None:
+        if not (self.rate_hz > 0 and math.isfinite(self.rate_hz)):
+            raise DriverError(f"stream config: rate_hz {self.rate_hz} must be positive")
+        if self.feedback_every < 1 or self.log_flush_every < 1:
+            raise DriverError("stream config: feedback_every and log_flush_every must be >= 1")
+        if not 0 < self.soft_start_speed_fraction <= 1:
+            raise DriverError(f"stream config: soft_start_speed_fraction "
+                              f"{self.soft_start_speed_fraction} outside (0, 1]")
+        if self.end_state is not None and self.end_state not in END_STATES:
+            raise DriverError(f"stream config: end_state {self.end_state!r} not in {END_STATES}")
+
+
+def sleep_until(deadline_s: float, spin_s: float, clock: Callable[[], float] = time.monotonic,
+                sleep: Callable[[float], None] = time.sleep) -> float:
+    """Sleep until ``spin_s`` before ``deadline_s`` (both s on ``clock``), then spin to it
+    (a sleep overshoots by up to a scheduler tick); returns ``clock()`` at the deadline.
+
+    Args:
+        deadline_s: when to return, s on ``clock``.
+        spin_s: the last part of the wait spent spinning, s.
+        clock: the time source, s (default ``time.monotonic``).
+        sleep: sleeps for a number of s (default ``time.sleep``).
+    Returns:
+        ``clock()`` when it first reads at or after ``deadline_s``, s.
+    """
+    wait = deadline_s - clock() - spin_s
+    if wait > 0:
+        sleep(wait)
+    while (now := clock()) < deadline_s:
+        pass
+    return now
+
+
+def _reorder(traj: Trajectory, names: tuple[str, ...]) -> Trajectory:
+    if traj.joint_names == names:
+        return traj
+    missing = [n for n in names if n not in traj.joint_names]
+    if missing:
+        raise DriverError(f"trajectory has no column for joint(s) {', '.join(missing)}")
+    cols = [traj.joint_names.index(n) for n in names]
+    return Trajectory(traj.t, traj.q[:, cols], traj.qd[:, cols], traj.qdd[:, cols], names)
+
+
+class _PositionLookup:
+    """``Trajectory.at_time`` positions for one scalar time at a fraction of its cost: the
+    same cubic Hermite segments, their power-basis coefficients precomputed once."""
+
+    def __init__(self, traj: Trajectory) -> None:
+        t, q, v = traj.t, traj.q, traj.qd
+        self.t = t.tolist()
+        self.last = q[-1].copy()
+        if len(self.t) < 2:
+            self.coef = np.zeros((0, 4, q.shape[1]))
+            return
+        h = np.diff(t)[:, None]
+        q0, q1, v0, v1 = q[:-1], q[1:], h * v[:-1], h * v[1:]
+        self.coef = np.stack([q0, v0, 3 * (q1 - q0) - 2 * v0 - v1, 2 * (q0 - q1) + v0 + v1], 1)
+
+    def __call__(self, t_s: float) -> np.ndarray:
+        t = self.t
+        if t_s >= t[-1] or len(t) < 2:
+            return self.last.copy()  # a single sample is held at all times
+        i = max(0, min(bisect.bisect_right(t, t_s) - 1, len(t) - 2))
+        u = max(0.0, (t_s - t[i]) / (t[i + 1] - t[i]))
+        c = self.coef[i]
+        return c[0] + u * (c[1] + u * (c[2] + u * c[3]))
+
+
+class _Run:
+    """The state of one stream; its methods are the pieces of the loop."""
+
+    def __init__(self, arm: DynamixelArm, config: StreamConfig) -> None:
+        self.arm, self.cfg = arm, config
+        self.consecutive = 0
+        self.failures = 0
+        self.faults: list[StreamFault] = []
+        self.failure_notes: list[str] = []
+        self.polled = 0
+
+    def _fault(self, kind: str, message: str, servo_id: int | None, cycle: int) -> None:
+        joint = self.arm.joint_of(servo_id) if servo_id in self.arm.ids else None
+        self.faults.append(StreamFault(kind, message, servo_id, joint, cycle))
+
+    def _count_failure(self, kind: str, what: str, servo_id: int | None, cycle: int) -> bool:
+        """Count a failed exchange; True when the budget is spent (a fault is recorded)."""
+        self.consecutive += 1
+        self.failures += 1
+        if len(self.failure_notes) < 5:
+            self.failure_notes.append(f"cycle {cycle}: retried after: {what}")
+        cfg = self.cfg
+        if self.consecutive > cfg.max_consecutive_failures or self.failures > cfg.retry_budget:
+            if servo_id is None:  # a lost combined reply names nobody: ask each servo
+                silent = self.arm.silent_ids()
+                servo_id = silent[0] if silent else None
+                if silent:
+                    what = (f"servo ID {servo_id} (joint {self.arm.joint_of(servo_id)}) does "
+                            f"not answer a ping")
+            self._fault(kind, f"{what} ({self.consecutive} failed in a row, "
+                        f"{self.failures} in this run)", servo_id, cycle)
+            return True
+        return False
+
+    def present_pose(self) -> Feedback | None:
+        """The first read, retried within the budget; None (and a fault) if it never works."""
+        for _ in range(self.cfg.max_consecutive_failures + 1):
+            fb = self.arm.read_state()
+            if fb.ok:
+                return fb
+            if fb.alert_ids:
+                self.hardware_fault(fb.alert_ids, -1)
+                return None
+            self.failures += 1
+        self._fault("silent", f"cannot read the present pose: {fb.message(self.arm.joint_names)}",
+                    fb.failed_id, -1)
+        return None
+
+    def check_feedback(self, fb: Feedback, cycle: int) -> bool:
+        """Judge one read; True when the stream must stop."""
+        if fb.ok:
+            self.consecutive = 0
+            return False
+        if fb.alert_ids:
+            return self.hardware_fault(fb.alert_ids, cycle)
+        kind = _FAILURE_KIND.get(fb.result, "status")
+        return self._count_failure(kind, fb.message(self.arm.joint_names), fb.failed_id, cycle)
+
+    def hardware_fault(self, ids: tuple[int, ...], cycle: int) -> bool:
+        """Record a hardware fault of each of ``ids`` with its Hardware Error Status in words
+        (every servo's status read once); True: the stream must stop."""
+        try:
+            bits = self.arm.poll_hardware_errors()
+            what = {i: describe_hardware_error(bits.get(i, 0)) for i in ids}
+        except DriverError as e:
+            what = dict.fromkeys(ids, f"unreadable ({e})")
+        for i in ids:
+            self._fault("hardware", f"servo ID {i} (joint {self.arm.joint_of(i)}) reports a "
+                        f"hardware error: {what[i]}", i, cycle)
+        return True
+
+    def poll(self, cycle: int) -> bool:
+        """Read the next servo's Hardware Error Status and, while armed, its Bus Watchdog
+        (round robin: one short read a time keeps every cycle's cost bounded); True when the
+        stream must stop."""
+        arm = self.arm
+        servo_id = arm.ids[self.polled % len(arm.ids)]
+        self.polled += 1
+        try:
+            bits, tripped = arm.health(servo_id)
+        except DriverError as e:
+            return self._count_failure("silent", str(e), servo_id, cycle)
+        if bits:
+            return self.hardware_fault((servo_id,), cycle)
+        if tripped:  # the servo stopped and refuses goals: streaming on would be blind
+            self._fault("watchdog", f"servo ID {servo_id} (joint {arm.joint_of(servo_id)}): "
+                        f"bus watchdog tripped (no instruction for more than "
+                        f"{arm.watchdog_ms} ms); the servo stopped", servo_id, cycle)
+        return tripped
+
+
+def stream(
+    arm: DynamixelArm,
+    trajectory: Trajectory,
+    config: StreamConfig | None = None,
+    progress: StreamProgress | None = None,
+) -> StreamSummary:
+    """Soft-start to the trajectory's first pose, then stream it at ``config.rate_hz``.
+
+    ``arm`` must be open and prepared (torque on). The trajectory's columns are matched to
+    ``arm.joint_names`` by name. Never raises for a bus fault or Ctrl-C: the summary says
+    what happened (``ok``, ``stop_reason`` ``completed``/``fault``/``interrupted``,
+    ``faults``, ``exit_code`` 0 / 1 / 130) and the arm is left in the end state.
+
+    Args:
+        arm: an open, prepared arm.
+        trajectory: the plan (``t`` s, ``q`` rad ``(n, n_joints)``), any column order.
+        config: rate, feedback, fault budget, log and end state (default ``StreamConfig()``).
+        progress: called every cycle as ``progress(phase, elapsed_s, total_s)``.
+    Returns:
+        the run in numbers: rate, jitter, tracking error (rad), clamps, faults, end state.
+    """
+    cfg = config or StreamConfig()
+    traj = _reorder(trajectory, arm.joint_names)
+    names = arm.joint_names
+    n = len(names)
+    run = _Run(arm, cfg)
+    period = 1.0 / cfg.rate_hz
+    poll_every = (max(1, round(cfg.error_poll_s * cfg.rate_hz / n))
+                  if cfg.error_poll_s > 0 else 0)
+    log = CycleLog(cfg.log_path, names, cfg.log_flush_every) if cfg.log_path else None
+    jitter: list[float] = []
+    send_times: list[float] = []
+    err_sq = np.zeros(n)
+    err_max = np.zeros(n)
+    err_count = 0
+    missed = 0
+    stop_reason = "completed"
+    soft_s = 0.0
+    t_first, t_last = traj.t[0], traj.t[-1]
+    clamps_before = arm.clamp_counts.copy()
+    k = 0
+    try:
+        if arm.config.watchdog_s > 0:
+            arm.arm_watchdog()
+        fb = run.present_pose()
+        if fb is not None:
+            q_first = np.clip(traj.q[0], arm.lower, arm.upper)
+            soft_s, soft_at = smooth_move(fb.position_rad, q_first, arm.velocity_limit,
+                                          cfg.soft_start_speed_fraction)
+            total = soft_s + (t_last - t_first)
+            at_time = _PositionLookup(traj)
+            spin, clock, sleep = cfg.spin_s, time.monotonic, time.sleep
+            sent = fb.position_rad  # where the arm is before the first goal
+            t0 = clock()
+            while True:
+                deadline = t0 + k * period
+                now = sleep_until(deadline, spin, clock, sleep)
+                s = now - t0
+                if s < soft_s:
+                    phase, t_clip = "soft_start", math.nan
+                    q = soft_at(s)
+                else:
+                    phase = "clip"
+                    t_clip = min(t_first + s - soft_s, t_last)
+                    q = at_time(t_clip)
+                previous = sent
+                try:
+                    sent = arm.write_goals(q)
+                except DriverError as e:
+                    if run._count_failure("write", str(e), None, k):
+                        break
+                    sent = q
+                jitter.append(now - deadline)
+                send_times.append(now)
+                measured = None
+                stop = False
+                if k % cfg.feedback_every == 0:
+                    fb = arm.read_state()
+                    stop = run.check_feedback(fb, k)
+                    if fb.ok:
+                        measured = fb.position_rad
+                        if phase == "clip":
+                            # The read follows this cycle's write at once: the servo has had a
+                            # period to reach the goal before it, not the one just sent.
+                            e = np.abs(measured - previous)
+                            err_sq += e * e
+                            np.maximum(err_max, e, out=err_max)
+                            err_count += 1
+                if not stop and poll_every and k % poll_every == poll_every - 1:
+                    stop = run.poll(k)
+                if log is not None:
+                    log.write(k, phase, deadline - t0, s, t_clip, sent, measured, arm.last_clamped)
+                if stop:
+                    break
+                if progress is not None:
+                    progress(phase, min(s, total), total)
+                if phase == "clip" and t_clip >= t_last:
+                    break
+                k += 1
+                late = clock() - (t0 + k * period)
+                if late > period:  # more than a period behind: skip the missed deadlines
+                    skip = int(late / period)
+                    missed += skip
+                    k += skip
+    except KeyboardInterrupt:
+        stop_reason = "interrupted"
+    except DriverError as e:
+        run._fault("write", str(e), None, k)
+    if run.faults:
+        stop_reason = "fault"
+    end_state = cfg.end_state or arm.config.end_state
+    try:
+        end = arm.finish(end_state)
+        end_ok, end_notes = end.ok, end.notes
+    except KeyboardInterrupt:
+        end_ok, end_notes = False, ("interrupted again while reaching the end state",)
+    if log is not None:
+        log.close()
+    return summarise(
+        names, cfg.rate_hz, stop_reason, jitter, send_times, missed, soft_s,
+        float(t_last - t_first), err_sq, err_max, err_count, arm.clamp_counts - clamps_before,
+        run.failures, tuple(run.faults), end_state, end_ok,
+        tuple(arm.notes) + tuple(run.failure_notes) + tuple(end_notes),
+        str(log.path) if log is not None else None)
+

@@ -1,0 +1,36 @@
+"""The virtual Dynamixel bus: emulated X-series servos that speak Protocol 2.0 byte for byte.
+
+:class:`VirtualBus` holds :class:`VirtualServo` s and answers instruction packets as the
+servos would (wire timing, faults injected on request); :class:`VirtualSerial` is a
+pyserial-like port onto it, :func:`serve_pty` serves it on a pseudo-terminal for any other
+program, and :func:`virtual_serial` builds the bus for an arm's hardware map, optionally
+coupled to the simulated arm. A :class:`ScriptedHand` moves a limp arm as a person's hand
+would, for recording and calibration without hardware.
+
+Modules behind this facade: ``_bus``, ``_servo`` (one servo's memory and motion),
+``_instructions`` (one handler per instruction), ``_port``, ``_firmware`` (what each model's
+firmware starts with and accepts), ``_hand``.
+"""
+
+from ._bus import Fault, Plant, VirtualBus
+from ._firmware import FirmwareSpec, spec_for, supported_models
+from ._hand import ScriptedHand, attach_hand, sway
+from ._port import VirtualSerial, attach, serve_pty, virtual_serial
+from ._servo import VirtualServo
+
+__all__ = [
+    "Fault",
+    "FirmwareSpec",
+    "Plant",
+    "ScriptedHand",
+    "VirtualBus",
+    "VirtualSerial",
+    "VirtualServo",
+    "attach",
+    "attach_hand",
+    "serve_pty",
+    "spec_for",
+    "supported_models",
+    "sway",
+    "virtual_serial",
+]

@@ -1,0 +1,354 @@
+"""A virtual Dynamixel bus: emulated X-series servos that speak Protocol 2.0 byte for byte.
+
+``VirtualBus.write(bytes)`` is what a host puts on the wire; ``VirtualBus.read(n)`` what
+comes back. Between the two: :class:`drivers.dynamixel._protocol.PacketParser` (resync, CRC),
+the instruction set (Ping incl. broadcast, Read, Write, Reg Write/Action, Sync and Bulk
+Read/Write, Fast Sync/Bulk Read, Reboot, Factory Reset, Clear), Status Return Level,
+optional wire timing (bytes at the baud rate plus Return Delay Time), seeded fault
+injection, and optional coupling to a physics :class:`Plant`. Time comes from an
+injectable clock, so tests drive motion with a fake one.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+
+from inbetween.drivers.dynamixel import (
+    ALERT_BIT,
+    BAUD_BPS,
+    BROADCAST_ID,
+    CrcError,
+    ErrorNum,
+    Inst,
+    Packet,
+    PacketParser,
+    ServoUnits,
+    rad_from_ticks,
+    rad_per_tick,
+    status_packet,
+    ticks_from_rad,
+)
+from inbetween.drivers.errors import DriverError
+
+from ._instructions import HANDLERS
+from ._servo import VirtualServo
+
+__all__ = ["Fault", "Plant", "VirtualBus"]
+
+_READS = frozenset({Inst.READ, Inst.SYNC_READ, Inst.FAST_SYNC_READ, Inst.BULK_READ,
+                    Inst.FAST_BULK_READ})
+
+
+class Plant(Protocol):
+    """Physics behind coupled servos (e.g. the MuJoCo arm of ``drivers.sim``).
+
+    ``advance(t_s, goal_rad)`` holds the joint goals ``(n_joints,)`` rad and simulates up to
+    bus time ``t_s`` (the bus never asks for an earlier time than before); afterwards
+    ``position_rad``, ``velocity_rad_s``, ``effort_nm`` are ``(n_joints,)`` arrays.
+
+    A goal of NaN means "no torque": the joint's servo has Torque Enable 0, so the plant
+    applies no actuator effort there and the joint moves only under gravity, its own
+    damping and friction, or whatever else acts on it. Joints that no servo drives get their
+    present position as goal (held where they are)."""
+
+    position_rad: np.ndarray
+    velocity_rad_s: np.ndarray
+    effort_nm: np.ndarray
+
+    def advance(self, t_s: float, goal_rad: np.ndarray) -> None: ...
+
+
+FaultKind = Literal["drop", "corrupt", "delay", "hardware_error", "silent"]
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A scheduled misbehaviour. Active once ``after_packets`` instruction packets have
+    reached the bus and bus time is ≥ ``at_s`` (None: no condition); then each eligible
+    reply of ``servo_id`` (None: any servo) is hit with ``probability``, at most ``count``
+    times (None: unlimited).
+
+    kinds: ``drop`` a reply; ``corrupt`` one byte of it; ``delay`` it by ``delay_s``;
+    ``hardware_error`` sets ``error_bits`` (0x20 overload, 0x04 overheating, 0x10
+    electrical shock, 0x01 input voltage, 0x08 encoder) once; ``silent``: the servo is
+    unplugged (hears and answers nothing) from then on.
+
+    Attributes:
+        kind: ``drop``, ``corrupt``, ``delay``, ``hardware_error`` or ``silent``.
+        servo_id: the servo hit (None: any).
+        after_packets: instruction packets the bus must have seen first (None: no condition).
+        at_s: bus time, s, from which the fault is active (None: no condition).
+        probability: chance that an eligible reply (or check) is hit, 0..1.
+        count: how many times at most (None: unlimited).
+        delay_s: extra time, s, before a delayed reply goes on the wire.
+        error_bits: the Hardware Error Status bits a ``hardware_error`` sets.
+    """
+
+    kind: FaultKind
+    servo_id: int | None = None
+    after_packets: int | None = None
+    at_s: float | None = None
+    probability: float = 1.0
+    count: int | None = None
+    delay_s: float = 0.0
+    error_bits: int = 0x20
+
+
+@dataclass
+class _Reply:
+    start_s: float
+    byte_s: float
+    data: bytes
+
+
+class VirtualBus:
+    """``servos`` on one bus, answering what the host writes as the servos would.
+
+    Args:
+        servos: the servos on the bus; each is reseeded from ``seed`` and its ID.
+        clock: bus time, s (``time.monotonic``; tests pass a fake clock).
+        wire_timing: account for every byte on the half-duplex line (10 bits each at the
+            host baud, the host's and the servos', one after the other): an instruction
+            takes effect when its bytes have passed, a reply is readable byte by byte after
+            the line is free and the Return Delay Time. False: at once.
+        seed: drives the sensor noise and the fault probabilities.
+        faults: :class:`Fault` s scheduled from the start (:meth:`inject` adds more).
+        host_baud_bps: the host's baud, bits per second; a servo at another Baud Rate
+            hears nothing (None: every servo hears the host).
+    """
+
+    def __init__(self, servos: Iterable[VirtualServo], *,
+                 clock: Callable[[], float] = time.monotonic, wire_timing: bool = False,
+                 seed: int = 0,
+                 faults: Sequence[Fault] | None = None,
+                 host_baud_bps: int | None = None) -> None:
+        self.servos: list[VirtualServo] = list(servos)
+        self.clock = clock
+        self.wire_timing = wire_timing
+        self.host_baud_bps = host_baud_bps
+        self.packets_seen = 0
+        self.crc_errors = 0
+        self._rng = np.random.default_rng(seed)
+        self._faults: list[Fault] = []
+        self._uses: list[int] = []
+        self._parser = PacketParser()
+        self._replies: list[_Reply] = []
+        self._line_free_s = 0.0
+        self._t_sync = -math.inf
+        self._silent: set[int] = set()
+        self._plant: Plant | None = None
+        self._coupling: dict[int, tuple[int, ServoUnits]] = {}
+        for f in faults or ():
+            self.inject(f)
+        now = self.clock()
+        for s in self.servos:
+            s.reseed([seed, s.id])
+            s.advance(now)
+            s.last_instruction_s = now
+
+    # -- host side ------------------------------------------------------------------
+
+    def write(self, data: bytes) -> int:
+        """Bytes the host sends; every complete instruction in them is executed now."""
+        now = self.clock()
+        baud = self.host_baud_bps or 1_000_000
+        if self.wire_timing:
+            # Half duplex: the host's bytes wait for the line (a reply still on it, or its
+            # own earlier bytes in the adapter's buffer), then occupy it; an instruction is
+            # executed when its last byte has arrived.
+            now = max(now, self._line_free_s) + len(data) * 10.0 / baud
+            self._line_free_s = now
+        for ev in self._parser.feed(bytes(data)):
+            self._handle(ev, now)
+        return len(data)
+
+    def _ready(self, r: _Reply, now: float) -> int:
+        if not self.wire_timing:
+            return len(r.data) if now >= r.start_s else 0
+        return max(0, min(len(r.data), int((now - r.start_s) / r.byte_s + 1e-9)))
+
+    def read(self, size: int = 1) -> bytes:
+        """Up to ``size`` reply bytes that have reached the host by now."""
+        now = self.clock()
+        out = bytearray()
+        while self._replies and len(out) < size:
+            r = self._replies[0]
+            ready = self._ready(r, now)
+            if ready == 0:
+                break
+            take = min(ready, size - len(out))
+            out += r.data[:take]
+            r.data = r.data[take:]
+            r.start_s += take * r.byte_s if self.wire_timing else 0.0
+            if r.data:
+                break
+            self._replies.pop(0)
+        return bytes(out)
+
+    @property
+    def in_waiting(self) -> int:
+        """Reply bytes readable now."""
+        now = self.clock()
+        n = 0
+        for r in self._replies:
+            k = self._ready(r, now)
+            n += k
+            if k < len(r.data):
+                break
+        return n
+
+    def reset_input(self) -> None:
+        """Drop replies not yet read (the host cleared its input buffer)."""
+        self._replies.clear()
+
+    def servo(self, dxl_id: int) -> VirtualServo:
+        """The servo with ID ``dxl_id`` (a DriverError naming it when absent)."""
+        for s in self.servos:
+            if s.id == dxl_id:
+                return s
+        raise DriverError(f"virtual bus: no servo with ID {dxl_id}")
+
+    def inject(self, fault: Fault) -> None:
+        """Add a fault at run time."""
+        self._faults.append(fault)
+        self._uses.append(0)
+
+    def couple(self, plant: Plant, servo_units: Mapping[int, tuple[int, ServoUnits]]) -> None:
+        """Drive ``plant`` with the goals of the servos in ``servo_units``
+        (``{servo ID: (joint index, units)}``, units as in :mod:`drivers.dynamixel._units`)
+        and report its joints as their present position, velocity and current."""
+        self._plant = plant
+        self._coupling = dict(servo_units)
+
+    def advance(self) -> None:
+        """Bring every servo (and the plant) up to the clock's time."""
+        self._sync(self.clock())
+
+    # -- emulation ------------------------------------------------------------------
+
+    def _sync(self, now: float) -> None:
+        # Instructions are executed at the end of their bytes on the wire, a little ahead of
+        # the clock; a later advance() may ask for an earlier time: the emulation never goes back.
+        now = self._t_sync = max(now, self._t_sync)
+        for s in self.servos:
+            s.advance(now)
+        if self._plant is None:
+            return
+        plant = self._plant
+        coupled = [(self.servo(dxl_id), j, units)
+                   for dxl_id, (j, units) in self._coupling.items()]
+        goal = np.array(plant.position_rad, dtype=float, copy=True)
+        for s, j, units in coupled:
+            if s.get("Torque Enable"):
+                goal[j] = float(rad_from_ticks(units, s.reported_from_motor(s.profile_ticks)))
+            else:
+                goal[j] = math.nan   # torque off: the joint is free
+        plant.advance(now, goal)
+        for s, j, units in coupled:
+            reported = float(ticks_from_rad(units, plant.position_rad[j]))
+            s.motor_ticks = s.motor_from_reported(reported)
+            direction = units.direction * s.direction_sign
+            s.velocity_ticks_s = direction * float(plant.velocity_rad_s[j]) / rad_per_tick(units)
+            s.measured = (s.motor_ticks, s.velocity_ticks_s,
+                          units.direction * float(plant.effort_nm[j]) / units.gear_ratio)
+            s.t_s = now - 1e-9   # refresh the present values from the plant
+            s.advance(now)
+
+    def _hears(self, s: VirtualServo) -> bool:
+        if s.id in self._silent:
+            return False
+        return self.host_baud_bps is None or BAUD_BPS.get(s.get("Baud Rate")) == self.host_baud_bps
+
+    def _active(self, f: Fault, i: int, now: float, dxl_id: int) -> bool:
+        if f.servo_id is not None and f.servo_id != dxl_id:
+            return False
+        if f.after_packets is not None and self.packets_seen < f.after_packets:
+            return False
+        if f.at_s is not None and now < f.at_s:
+            return False
+        if f.count is not None and self._uses[i] >= f.count:
+            return False
+        return f.probability >= 1.0 or self._rng.random() < f.probability
+
+    def _apply_state_faults(self, now: float) -> None:
+        for i, f in enumerate(self._faults):
+            if f.kind not in ("hardware_error", "silent"):
+                continue
+            for s in self.servos:
+                if (self._uses[i] == 0 or f.kind == "silent") and self._active(f, i, now, s.id):
+                    if f.kind == "silent":
+                        self._silent.add(s.id)
+                    else:
+                        s.raise_hardware_error(f.error_bits)
+                        self._uses[i] += 1
+
+    def _handle(self, ev: Packet | CrcError, now: float) -> None:
+        if ev.instruction == Inst.STATUS:
+            return   # another device's status (an echo): not for the servos
+        self.packets_seen += 1
+        self._apply_state_faults(now)
+        self._sync(now)
+        targets = [s for s in self.servos if self._hears(s)
+                   and (ev.id in (s.id, BROADCAST_ID) or ev.instruction in _READS
+                        or ev.instruction in (Inst.SYNC_WRITE, Inst.BULK_WRITE))]
+        if isinstance(ev, CrcError):
+            self.crc_errors += 1
+            for s in targets:
+                if s.id == ev.id:
+                    self.reply_status(s, ev.instruction, ErrorNum.CRC, b"", now)
+            return
+        for s in targets:
+            s.last_instruction_s = now
+        handler = HANDLERS.get(ev.instruction)
+        if handler is None:
+            for s in targets:
+                if s.id == ev.id:
+                    self.reply_status(s, ev.instruction, ErrorNum.INSTRUCTION, b"", now)
+            return
+        handler(self, ev, targets, now)
+
+    # -- replies (the side the instruction handlers of drivers.virtual._instructions call) --
+
+    def reply_status(self, s: VirtualServo, instruction: int, error: int, params: bytes,
+                     now: float, *, force: bool = False) -> None:
+        """Queue ``s``'s status packet for ``instruction`` (unless its Status Return Level
+        withholds it; ``force`` sends it anyway), with the Alert bit when ``s`` has one."""
+        srl = s.get("Status Return Level")
+        if not force and (srl == 0 and instruction != Inst.PING
+                          or srl == 1 and instruction not in (Inst.PING, *_READS)):
+            return
+        if s.alert:
+            error |= ALERT_BIT
+        self.reply(s, status_packet(s.id, error, params), now)
+
+    def reply(self, s: VirtualServo | None, packet: bytes, now: float) -> None:
+        """Queue ``packet`` from ``s`` (None: no servo's return delay) on the wire at ``now``
+        (after the line is free and the Return Delay Time), through the reply faults."""
+        byte_s = 10.0 / (self.host_baud_bps or 1_000_000)
+        start = now
+        if self.wire_timing:
+            # Half duplex: a reply waits for the line, then for the Return Delay Time.
+            start = max(now, self._line_free_s)
+            if s is not None:
+                start += s.get("Return Delay Time") * 2e-6
+        for i, f in enumerate(self._faults):
+            if f.kind in ("drop", "corrupt", "delay") and s is not None \
+                    and self._active(f, i, now, s.id):
+                self._uses[i] += 1
+                if f.kind == "drop":
+                    return
+                if f.kind == "delay":
+                    start += f.delay_s
+                else:
+                    k = int(self._rng.integers(len(packet)))
+                    b = bytearray(packet)
+                    b[k] ^= int(self._rng.integers(1, 256))
+                    packet = bytes(b)
+        self._replies.append(_Reply(start, byte_s, packet))
+        self._line_free_s = start + len(packet) * byte_s

@@ -1,0 +1,73 @@
+"""The ``inbetween`` command line: one module per command, each with ``add(subparsers)``
+declaring its arguments and ``run(args) -> exit status``.
+
+The command modules import what they run inside ``run``, so that ``inbetween --help`` and
+a command that needs little start fast. User errors (``PlannerError``, ``DriverError``) are
+printed as one line on standard error with exit status 2, never a traceback; Ctrl-C is
+status 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+from inbetween.drivers import DriverError
+from inbetween.planner import PlannerError
+
+from . import bus, calibrate, demo, plan, play, record, scan, sim
+
+__all__ = ["build_parser", "main"]
+
+#: name → its module, in the order of ``--help``.
+COMMANDS = {"plan": plan, "sim": sim, "demo": demo, "bus": bus, "play": play, "scan": scan,
+            "record": record, "calibrate": calibrate}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``inbetween`` parser with every command's arguments.
+
+    Returns:
+        The parser; ``args.command`` names the command chosen.
+    """
+    parser = argparse.ArgumentParser(
+        prog="inbetween",
+        description="Keyframe animation for physical servo arms.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in COMMANDS.values():
+        command.add(sub)
+    return parser
+
+
+def headless_gl_default() -> None:
+    """Pick MuJoCo's headless OpenGL backend (EGL) when the user chose none and there is no
+    display. MuJoCo reads ``MUJOCO_GL`` when it is first imported, so this runs before any
+    command imports it; a ``MUJOCO_GL`` already set is left as it is."""
+    if not (os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY")
+            or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ["MUJOCO_GL"] = "egl"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run one ``inbetween`` command.
+
+    Args:
+        argv: the arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns:
+        The exit status: 0 done, 1 a failed check or a stopped stream, 2 a user error,
+        130 interrupted.
+    """
+    headless_gl_default()
+    args = build_parser().parse_args(argv)
+    try:
+        return int(COMMANDS[args.command].run(args))
+    except (PlannerError, DriverError) as e:
+        print(f"inbetween {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"inbetween {args.command}: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,97 @@
+"""What the commands share: JSON output, the clip options and how a clip is planned from
+them, servo ID ranges, the hardware-map option."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from inbetween.planner import PlannerError
+
+__all__ = ["add_clip_arguments", "add_hardware_argument", "parse_ids", "plan_clip", "print_json"]
+
+
+def print_json(obj: object) -> None:
+    """``obj`` as indented JSON on standard output (what ``--json`` prints)."""
+    json.dump(obj, sys.stdout, indent=2, default=str)
+    sys.stdout.write("\n")
+
+
+def add_clip_arguments(p: argparse.ArgumentParser) -> None:
+    """The clip file and how to plan it: ``--arm``, ``--retime``, ``--map``."""
+    p.add_argument("clip", type=Path, help="clip file (.toml)")
+    p.add_argument("--arm", help="arm name or MJCF path (default: the clip's arm)")
+    p.add_argument("--retime", choices=("local", "uniform", "strict", "fit"),
+                   help="where a servo's speed limit is exceeded: stretch time there only "
+                        "(local), stretch the whole clip (uniform), or refuse (strict); fit: "
+                        "stretch locally until the MuJoCo servos follow it (slower where the "
+                        "simulation fails)")
+    p.add_argument("--map", type=Path, metavar="MAP.toml",
+                   help="retarget the clip's joint tracks to --arm through a joint-name map "
+                        "([joints] clip_joint = \"arm_joint\"; \"\" drops a track)")
+
+
+def plan_clip(args: argparse.Namespace, *, fit_must_pass: bool = True):
+    """``(clip, arm, trajectory)`` for the clip and options of ``args``; retiming reported.
+
+    ``--retime fit`` that cannot make the simulation pass is an error unless
+    ``fit_must_pass`` is False (``sim``: its report then says what fails).
+    """
+    from inbetween.models import load_arm
+    from inbetween.planner import load_clip, plan, plan_retimed
+
+    clip = load_clip(args.clip)
+    try:
+        arm = load_arm(args.arm or clip.arm)
+    except PlannerError as e:
+        if args.arm:
+            raise
+        raise PlannerError(f"{args.clip}: {e}") from None  # the arm the clip file names
+    if args.map is not None:
+        from inbetween.planner.retarget import load_joint_map, retarget
+
+        moved = retarget(clip, arm, joint_map=load_joint_map(args.map))
+        if not moved.ok:
+            raise PlannerError(moved.problems()[0])
+        clip = moved.clip
+    if args.retime is None:
+        return clip, arm, plan(clip, arm)
+    if args.retime == "fit":
+        from inbetween.fit import retime_to_servos
+
+        fit = retime_to_servos(clip, arm)
+        for line in fit.summary():
+            print(f"retime: {line}", file=sys.stderr)
+        if not fit.ok and fit_must_pass:
+            raise PlannerError(f"{args.clip}: --retime fit: {fit.why}")
+        return clip, arm, fit.trajectory
+    mode = "uniform" if args.retime == "uniform" else "local"
+    traj, timing = plan_retimed(clip, arm, mode=mode, strict=args.retime == "strict")
+    if not timing.ok:
+        raise PlannerError(f"{args.clip}: {timing.why}")
+    for line in timing.summary():
+        print(f"retime: {line}", file=sys.stderr)
+    return clip, arm, traj
+
+
+def parse_ids(text: str) -> list[int]:
+    """Servo IDs from ``1-6`` or ``1,3,5`` (an argparse type: errors say ``--ids``)."""
+    ids: list[int] = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        try:
+            ids.extend(range(int(lo), int(hi or lo) + 1))
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"--ids: cannot read {part!r} (e.g. 1-6 or 1,3,5)") from None
+    if not ids or any(not 0 <= i <= 252 for i in ids):
+        raise argparse.ArgumentTypeError(f"--ids {text}: IDs must lie in 0..252")
+    return ids
+
+
+def add_hardware_argument(p: argparse.ArgumentParser,
+                           text: str = "use this hardware map instead of the arm's own") -> None:
+    p.add_argument("--hardware", type=Path, metavar="FILE.toml",
+                   help=f"{text} (e.g. the output of 'inbetween calibrate')")

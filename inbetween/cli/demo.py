@@ -1,0 +1,23 @@
+"""``inbetween demo``: the newcomer's first run (plan, validate, stream, pictures, report)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["add", "run"]
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="the first run: plan, validate and stream the example clips")
+    p.add_argument("--out", type=Path, default=Path("inbetween-demo"), help="output folder")
+    p.add_argument("--port", default="virtual",
+                   help="serial port of a real arm, or 'virtual' (default: the virtual bus)")
+    p.add_argument("--rate", type=float, default=100.0, help="stream rate, Hz (100)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    from inbetween.demo import run_demo
+
+    return run_demo(args.out, port=args.port, rate_hz=args.rate, as_json=args.json)

@@ -1,0 +1,19 @@
+"""Inverse kinematics: joint angles that put an arm's end effector at target poses.
+
+:func:`solve` solves a batch of independent targets (a closed form where the arm's
+geometry has one, else damped least squares with restarts, within the joint limits);
+:func:`solve_path` follows a dense path pose by pose without branch jumps. A :class:`Task`
+says what of the pose must be reached (the whole pose, the position, the position and the
+tool's pitch or axis). Results say, per target, whether it was reached and why not.
+
+Modules behind this facade: ``_analytic`` (closed forms of the families the geometry
+reveals), ``_one`` (the scalar one-target fast path), ``_lm`` (Levenberg–Marquardt with
+limits and restarts), ``_task`` (tasks and their residuals), ``_path`` (paths), ``_solve``
+(the batch entry point and its result).
+"""
+
+from ._path import PathResult, solve_path
+from ._solve import REASONS, IKResult, solve
+from ._task import KINDS, Task
+
+__all__ = ["KINDS", "REASONS", "IKResult", "PathResult", "Task", "solve", "solve_path"]

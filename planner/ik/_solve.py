@@ -1,0 +1,228 @@
+"""Inverse kinematics: end-effector targets → joint angles, batched over targets in numpy.
+
+``solve(chain, world_from_target)`` solves a whole batch at once:
+
+1. **Closed form** where the chain belongs to a family of :mod:`planner.ik._analytic` (base
+   yaw + planar pitch chain, with or without wrist roll; 6 joints with a spherical wrist),
+   recognised from the chain's geometry. Of all branches inside the joint limits the one
+   nearest the seed is kept (minimal change).
+2. **Levenberg–Marquardt** (damped least squares with adaptive damping) polishes that seed,
+   or solves from the seed ``q0`` where no closed form applies. The loop runs over
+   iterations, not targets: converged targets leave the active set. Each step is projected
+   onto the joint limits, so a returned ``q`` is never outside them.
+3. **Restarts** for the targets that still fail: random seeds drawn uniformly within the
+   limits (a seeded generator), only for those targets, batched.
+
+One full-pose target of a spherical-wrist arm (a ``(4, 4)`` target, a ``(n,)`` seed) takes
+a scalar path first (:mod:`planner.ik._one`, same answers, no numpy overhead); it hands any
+target it cannot settle by the closed form alone back to the steps above.
+
+Tasks (``mask``), for arms with fewer than six joints; a :class:`Task` or its ``kind`` string:
+
+- ``"pose"``: position and orientation (6 rows).
+- ``"position"``: the end-effector point only (3 rows).
+- ``"position+pitch"``: the point plus the tool's pitch, the angle of the tool axis
+  (``tool_axis_ee``, in the end-effector frame) above the horizontal, measured in the
+  vertical plane through the target and the vertical line through the chain's first joint
+  (world ``+z`` is up). Past vertical it keeps counting (up to ±π), so "pointing straight
+  down" is −π/2 and is not a singularity. 4 rows.
+- ``"position+axis"``: the point plus the direction of the tool axis (rotation about the
+  axis itself is free). 5 independent rows.
+
+The target pitch or axis is read off the target pose (``world_from_target @ tool_axis_ee``).
+Reported ``rotation_error_rad`` is the task's own angle: the rotation angle (pose), the
+angle between tool axes (axis), the pitch difference (pitch), 0 for position only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from inbetween.planner.arm import Arm
+from inbetween.planner.errors import PlannerError
+from inbetween.planner.kinematics import Chain
+
+from ._lm import (
+    ChainInfo,
+    Targets,
+    Task,
+    as_task,
+    chain_info,
+    check_seed,
+    check_targets,
+    lm,
+    mid_range,
+    residual_fn,
+    seed_analytic,
+    unpack,
+)
+from ._one import solve_one
+from ._path import PathResult, solve_path
+
+__all__ = ["IKResult", "PathResult", "REASONS", "Task", "solve", "solve_path"]
+
+#: Why a target failed (``IKResult.reason``): reached; beyond the arm's reach (the distance
+#: from the first joint exceeds the sum of the link lengths, or no closed-form branch reaches
+#: it); reachable only outside the joint limits (or the best solution rests on a limit);
+#: none of these but no solution found within the iterations and restarts.
+REASONS = ("converged", "out_of_reach", "joint_limit", "not_converged")
+
+
+@dataclass(frozen=True, eq=False)
+class IKResult:
+    """One entry per target (leading shape ``...`` of the targets and seeds broadcast).
+
+    ``q (..., n)`` rad, always within the limits; ``success (...)``; ``position_error_m``;
+    ``rotation_error_rad`` (see the module doc for masked tasks); ``iterations`` (LM steps
+    over all attempts); ``reason`` (one of :data:`REASONS`); ``analytic`` True where the
+    closed form supplied the seed.
+
+    Attributes:
+        q: joint angles ``(..., n)``, rad, within the limits (the best found where failed).
+        success: ``(...)`` bool, both errors within their tolerances.
+        position_error_m: ``(...)`` end-effector position error, metres.
+        rotation_error_rad: ``(...)`` the task's angle error, radians.
+        iterations: ``(...)`` int, LM steps over all attempts.
+        reason: ``(...)`` str, one of :data:`REASONS`.
+        analytic: ``(...)`` bool, the closed form supplied the seed.
+    """
+
+    q: np.ndarray
+    success: np.ndarray
+    position_error_m: np.ndarray
+    rotation_error_rad: np.ndarray
+    iterations: np.ndarray
+    reason: np.ndarray
+    analytic: np.ndarray
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.success)) if self.success.size else 1.0
+
+
+def solve(
+    chain: Arm | Chain,
+    world_from_target: ArrayLike,
+    q0: ArrayLike | None = None,
+    *,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+    mask: str | Task = "pose",
+    position_weight: float = 1.0,
+    rotation_weight: float = 0.2,
+    tol_position_m: float = 1e-5,
+    tol_rotation_rad: float = 1e-5,
+    max_iterations: int = 60,
+    restarts: int = 8,
+    analytic: bool = True,
+    seed: int = 0,
+) -> IKResult:
+    """Solve IK for a batch of targets.
+
+    Args:
+        chain: a ``planner.kinematics.Chain`` or a ``planner.arm.Arm`` (whose ``lower`` and
+            ``upper`` are then the default limits).
+        world_from_target: ``(..., 4, 4)`` world_from_target transforms of the end effector,
+            metres.
+        q0: seed ``(..., n)`` rad, broadcast against the targets; default mid-range.
+        lower, upper: joint limits ``(n,)`` rad (default: the arm's, else unlimited).
+        mask: the task, a :class:`Task` or its kind string (see the module doc).
+        position_weight: weight of position rows (per metre).
+        rotation_weight: weight of orientation rows (per radian): 0.2 makes one radian count
+            like 20 cm, about a desktop arm's forearm.
+        tol_position_m, tol_rotation_rad: success thresholds, metres and radians.
+        max_iterations: LM iterations per attempt; restarts: extra attempts from random seeds
+            within the limits for the targets that failed; seed: their generator's seed.
+        analytic: use the closed form when the chain's geometry allows it.
+
+    Returns:
+        :class:`IKResult` with leading shape ``...`` (``q (..., n)`` rad).
+
+    Raises:
+        PlannerError: bad shapes, non-finite or non-rigid targets, a seed outside the limits.
+    """
+    chain, lower, upper = unpack(chain, lower, upper)
+    task = as_task(mask)
+    if analytic and task.kind == "pose" and tol_position_m > 0 and tol_rotation_rad > 0 \
+            and max_iterations >= 0 and restarts >= 0:
+        fast = _one(chain, world_from_target, q0, lower, upper, tol_position_m, tol_rotation_rad)
+        if fast is not None:
+            return fast
+    targets = check_targets(world_from_target)
+    n = int(chain.n_joints)
+    q0 = mid_range(lower, upper) if q0 is None else check_seed(q0, chain, lower, upper)
+    for name, v in (("tol_position_m", tol_position_m), ("tol_rotation_rad", tol_rotation_rad)):
+        if not v > 0:
+            raise PlannerError(f"IK: {name} must be > 0, got {v}")
+    if max_iterations < 0 or restarts < 0:
+        raise PlannerError(f"IK: max_iterations {max_iterations} and restarts {restarts} "
+                           "must be ≥ 0")
+    lead = np.broadcast_shapes(targets.shape[:-2], q0.shape[:-1])
+    flat_t = np.broadcast_to(targets, lead + (4, 4)).reshape(-1, 4, 4)
+    flat_q0 = np.broadcast_to(q0, lead + (n,)).reshape(-1, n)
+    info = chain_info(chain)
+    tgt = Targets.of(flat_t, task.axis, info.pivot, task.kind == "position+pitch")
+    q, ok_reach, used = seed_analytic(info, tgt, flat_q0, task, lower, upper, analytic)
+    res = residual_fn(task.kind, position_weight, rotation_weight, task.axis)
+    out = lm(chain.fk_and_jacobian, tgt, q, lower, upper, res, tol_position_m, tol_rotation_rad,
+             max_iterations)
+    rng = np.random.default_rng(seed)
+    lo_r = np.where(np.isfinite(lower), lower, -np.pi)
+    up_r = np.where(np.isfinite(upper), upper, np.pi)
+    for _ in range(restarts):
+        failed = np.flatnonzero(~out.success)
+        if failed.size == 0:
+            break
+        q_try = rng.uniform(lo_r, up_r, size=(failed.size, n))
+        again = lm(chain.fk_and_jacobian, tgt.take(failed), q_try, lower, upper, res,
+                   tol_position_m, tol_rotation_rad, max_iterations)
+        out.merge(failed, again)
+    reason = reasons(info, tgt, out, ok_reach, used, lower, upper, task.kind)
+    return IKResult(
+        q=out.q.reshape(lead + (n,)), success=out.success.reshape(lead),
+        position_error_m=out.position_error.reshape(lead),
+        rotation_error_rad=out.rotation_error.reshape(lead),
+        iterations=out.iterations.reshape(lead), reason=reason.reshape(lead),
+        analytic=used.reshape(lead),
+    )
+
+
+def _one(chain: Any, world_from_target: Any, q0: Any, lower: np.ndarray, upper: np.ndarray,
+         tol_p: float, tol_r: float) -> IKResult | None:
+    """The scalar one-target path (:mod:`planner.ik._one`), or None where it does not apply or
+    is not sure to give the batched path's answer (then that path decides, and raises)."""
+    n = int(chain.n_joints)
+    if np.shape(world_from_target) != (4, 4) or (q0 is not None and np.shape(q0) != (n,)):
+        return None
+    fam = chain_info(chain).family
+    if fam is None or fam.kind != "spherical_wrist":
+        return None
+    got = solve_one(chain, fam, world_from_target, q0, lower, upper, tol_p, tol_r)
+    if got is None:
+        return None
+    q, perr, rerr = got
+    return IKResult(q=np.array(q), success=np.array(True), position_error_m=np.array(perr),
+                    rotation_error_rad=np.array(rerr), iterations=np.array(0),
+                    reason=np.array(REASONS[0]), analytic=np.array(True))
+
+
+def reasons(info: ChainInfo, tgt: Targets, out: Any, ok_reach: np.ndarray | None,
+            found: np.ndarray, lower: np.ndarray, upper: np.ndarray, kind: str) -> np.ndarray:
+    """One of :data:`REASONS` per target (flat)."""
+    if out.success.all():
+        return np.full(out.success.shape, REASONS[0])
+    reason = np.full(out.success.shape, REASONS[3], dtype=object)
+    far = np.linalg.norm(tgt.position - info.reach_origin, axis=-1) > info.reach_m
+    limit = np.any((out.q <= lower + 1e-9) | (out.q >= upper - 1e-9), axis=-1)
+    if ok_reach is not None:
+        if kind in ("pose", "position"):
+            far |= ~ok_reach  # the closed form is exact about reach for these tasks
+        limit |= ok_reach & ~found  # reachable, but by no branch inside the limits
+    reason[limit] = REASONS[2]
+    reason[far] = REASONS[1]
+    reason[out.success] = REASONS[0]
+    return reason.astype(str)

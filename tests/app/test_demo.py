@@ -1,0 +1,37 @@
+"""The newcomer's first run: the whole demo, on the virtual bus coupled to the simulated arm."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from inbetween.demo import DEMO_CLIPS, demo
+from inbetween.planner.trajectory import Trajectory
+
+
+def test_the_demo_plans_validates_streams_and_writes_its_folder(tmp_path):
+    result = demo(tmp_path, progress=False)
+    assert result.ok, (tmp_path / "summary.txt").read_text()
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["ok"] is True
+    names = [c["name"] for c in report["checks"]]
+    assert {"tracking", "effort", "ground_contact", "self_collision", "stream"} <= set(names)
+    assert report["clips"] == [p.name for p in DEMO_CLIPS]
+    stream = report["stream"]
+    # Real time on a shared machine: a deadline or two may slip, never a run of them.
+    assert stream["ok"] and stream["missed_deadlines"] <= 0.01 * stream["cycles"]
+    assert stream["achieved_rate_hz"] > 95.0
+    # Every streamed cycle is in the log, and the servos (the simulated arm) followed the plan.
+    traj = Trajectory.load_csv(tmp_path / "trajectory.csv")
+    log_lines = (tmp_path / "stream_log.csv").read_text().splitlines()
+    assert len(log_lines) - 1 == stream["cycles"]
+    # Measured a cycle after it was commanded: at the wave's peak 4.9 rad/s that period alone
+    # is 0.05 rad; the servo's own lag comes on top.
+    assert max(stream["tracking_max_rad"].values()) < 0.15
+    assert np.isclose(traj.duration, stream["clip_duration_s"])
+    for name in ("curves.png", "validation.png"):
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "motion.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+    summary = (tmp_path / "summary.txt").read_text()
+    assert summary.startswith("inbetween demo: ok") and "--port /dev/ttyUSB0" in summary

@@ -1,0 +1,83 @@
+"""drivers.dynamixel._sdk_port.SdkPort: a reply whose bytes have arrived is read even when the reader
+was descheduled past the SDK's read deadline (regression: spurious 'corrupt reply')."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from inbetween.drivers.dynamixel import DriverConfig, DynamixelArm
+
+
+class _DescheduledSerial:
+    """A port onto the virtual bus whose reader is descheduled now and then: every
+    ``every``-th read that finds bytes waiting takes only part of them (a short read, as a
+    real port gives whenever a reply is still arriving) and then the process "sleeps" past
+    the SDK's read deadline (2·LATENCY_TIMER + 2 ms + the bytes) before it looks at the
+    clock. The rest of the reply is waiting meanwhile, as on a real port. Counting reads
+    that find bytes, not short reads, makes the race happen however fast the machine is."""
+
+    def __init__(self, ser, every: int, stall_s: float) -> None:  # noqa: ANN001
+        self._ser, self.every, self.stall_s = ser, every, stall_s
+        self.stalls = 0
+        self._reads = 0
+
+    def __getattr__(self, name):  # noqa: ANN001, ANN204
+        return getattr(self._ser, name)
+
+    @property
+    def baudrate(self) -> int:
+        return self._ser.baudrate
+
+    @baudrate.setter
+    def baudrate(self, value: int) -> None:
+        self._ser.baudrate = value
+
+    def read(self, size: int = 1) -> bytes:
+        waiting = self._ser.in_waiting
+        if size > 1 and waiting > 1:
+            self._reads += 1
+            if self._reads % self.every == 0:
+                data = self._ser.read(min(size, waiting) // 2)
+                self.stalls += 1
+                time.sleep(self.stall_s)
+                return data
+        return self._ser.read(size)
+
+
+def test_thousands_of_cycles_on_a_busy_machine_without_a_fault_or_a_retry():
+    """``inbetween play`` once reported "servo ID 6 sent a corrupt reply" a few times in a
+    thousand cycles without any fault injected: the SDK's read loop checked its deadline
+    after a short read, and a reader descheduled in between gave up on a reply that had
+    arrived. :class:`drivers.dynamixel._sdk_port.SdkPort` reads the waiting bytes first."""
+    from inbetween.drivers.stream import StreamConfig, stream
+    from inbetween.drivers.virtual import virtual_serial
+    from inbetween.models import load_arm, load_hardware_map
+    from inbetween.planner.trajectory import Trajectory
+
+    hw, arm = load_hardware_map("desk6"), load_arm("desk6")
+    baud = 4_000_000
+    ser = _DescheduledSerial(virtual_serial(hw, arm, baud=baud, wire_timing=True),
+                             every=500, stall_s=0.006)
+    drv = DynamixelArm.from_hardware_map(hw, arm, ser, DriverConfig(baud=baud, watchdog_s=0))
+    n = 2000
+    t = np.linspace(0.0, 1.0, 101)
+    traj = Trajectory.from_positions(t, arm.home + 0.1 * np.sin(2 * np.pi * t)[:, None],
+                                     arm.joint_names)
+    t0 = time.perf_counter()
+    with drv:
+        drv.prepare()
+        # The stream's loop (sample, Sync Write, Sync Read, judge, poll an error register
+        # every 20th cycle) free-running, then the stream itself for a short clip.
+        for k in range(n):
+            drv.write_goals(traj.at_time(np.array([k * 1e-3 % 1.0]))[0][0])
+            fb = drv.read_state()
+            assert fb.ok, f"cycle {k}: {fb.message(drv.joint_names)}"
+            if k % 20 == 19:
+                assert drv.hardware_error(drv.ids[k // 20 % 6]) == 0
+        summary = stream(drv, traj, StreamConfig(rate_hz=200))
+    print(f"{n} cycles in {time.perf_counter() - t0:.2f} s, {ser.stalls} stalls")
+    assert ser.stalls >= 20                      # the race was really exercised
+    assert summary.ok and summary.read_failures == 0, summary.message
+    assert not [n for n in summary.notes if "retried" in n]

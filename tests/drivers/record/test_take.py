@@ -1,0 +1,153 @@
+"""drivers.record on the virtual bus: a scripted hand moves the limp servos along a known
+motion and the take must match it (the hand: test_hand.py; reducing takes: test_capture.py;
+teach by poses: test_record_poses.py)."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from record_rig import TICK_RAD, rig
+
+from inbetween.drivers.errors import DriverError
+from inbetween.drivers.record import RecordConfig, record_take
+from inbetween.drivers.virtual import Fault, sway
+from inbetween.models import load_arm
+from inbetween.planner.trajectory import Trajectory
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def motion_error(take: Trajectory, summary, hand, motion) -> np.ndarray:
+    """|recorded − scripted| per sample and joint, rad, at the samples' bus times."""
+    q_true = motion(take.t + summary.t0_s - hand.start_s)[0]
+    return np.abs(take.q - q_true)
+
+
+# -- takes --------------------------------------------------------------------------------
+
+
+def test_take_of_a_known_motion_is_complete_and_matches_it(desk6, tmp_path):
+    arm, _ = desk6
+    motion = sway(arm, period_s=1.5)
+    bus, hand, drv = rig(desk6, motion)
+    rate, duration = 200.0, 0.6
+    s = record_take(drv, tmp_path / "take.csv", RecordConfig(rate_hz=rate, duration_s=duration))
+    assert s.ok and s.stop_reason == "completed" and s.exit_code == 0
+    take = Trajectory.load_csv(tmp_path / "take.csv")
+    assert take.joint_names == arm.joint_names
+    assert take.t.shape[0] == s.samples
+    assert s.samples + s.missed_deadlines + s.skipped_samples == int(duration * rate) + 1
+    # every sample on the deadline grid (within the read's own jitter)
+    k = np.rint(take.t * rate)
+    assert np.all(np.abs(take.t - k / rate) < 0.5 / rate)
+    err = motion_error(take, s, hand, motion)
+    # tick rounding plus the motion during the time between the clock read and the bus
+    assert np.median(err) < TICK_RAD
+    assert np.percentile(err, 95) < 4 * TICK_RAD
+    assert np.ptp(take.q, axis=0).max() > 0.1  # it moved
+    # the arm is limp: a hand can move it
+    assert all(bus.servo(i).get("Torque Enable") == 0 for i in drv.ids)
+
+
+def test_interrupted_take_keeps_every_finished_sample(desk6, tmp_path):
+    arm, _ = desk6
+    inner = sway(arm, period_s=1.5)
+    cut_s = 0.25
+
+    def motion(t):  # Ctrl-C arrives while a read is under way
+        if t[0] > cut_s:
+            raise KeyboardInterrupt
+        return inner(t)
+
+    bus, hand, drv = rig(desk6, motion)
+    s = record_take(drv, tmp_path / "take.csv", RecordConfig(rate_hz=200.0, duration_s=2.0))
+    assert s.stop_reason == "interrupted" and s.exit_code == 130 and not s.ok
+    take = Trajectory.load_csv(tmp_path / "take.csv")
+    assert take.t.shape[0] == s.samples
+    cut_take = cut_s - (s.t0_s - hand.start_s)   # the cut in the take's time
+    # every sample up to the one being read when the interrupt came
+    assert take.t[-1] <= cut_take and take.t[-1] > cut_take - 2 / 200.0
+    assert s.samples + s.missed_deadlines >= math.floor(cut_take * 200.0)
+    assert np.median(motion_error(take, s, hand, inner)) < TICK_RAD
+
+
+def test_killed_recorder_leaves_a_readable_take(tmp_path):
+    """A hard crash (SIGKILL, nothing closed) loses at most flush_s of samples."""
+    out = tmp_path / "take.csv"
+    script = (
+        "import sys, time\n"
+        "from inbetween.record import record\n"
+        "from inbetween.drivers.record import RecordConfig\n"
+        "from inbetween.models import load_arm, load_hardware_map\n"
+        "arm, hw = load_arm('omx4'), load_hardware_map('omx4')\n"
+        "print(time.monotonic(), flush=True)\n"
+        f"record({str(out)!r}, hw, arm, config=RecordConfig(rate_hz=200, duration_s=20,"
+        " flush_s=0.05))\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True,
+                            cwd=ROOT)
+    try:
+        t_start = float(proc.stdout.readline())
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            if out.exists() and out.read_text().count("\n") > 60:
+                break
+            time.sleep(0.02)
+        time.sleep(0.1)
+        t_kill = time.monotonic()
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    take = Trajectory.load_csv(out)  # readable: whole rows only
+    assert take.joint_names == load_arm("omx4").joint_names
+    lost_s = (t_kill - t_start) - take.t[-1]
+    assert 0 <= lost_s < 0.05 + 0.15  # the flush interval, and the set-up before t0
+
+
+def test_read_failures_are_retried_within_the_sample(desk6, tmp_path):
+    arm, _ = desk6
+    bus, hand, drv = rig(desk6, sway(arm))
+    samples = []
+
+    def stop():  # ten samples into the take, two of servo 3's replies get lost
+        samples.append(1)
+        if len(samples) == 10:
+            bus.inject(Fault("drop", servo_id=3, count=2))
+        return False
+
+    s = record_take(drv, tmp_path / "take.csv", RecordConfig(rate_hz=200.0, duration_s=0.3),
+                    stop=stop)
+    assert s.ok and s.read_failures >= 2 and s.skipped_samples == 0
+    assert s.samples + s.missed_deadlines == 61
+
+
+def test_vanishing_servo_stops_the_take_and_keeps_the_data(desk6, tmp_path):
+    arm, _ = desk6
+    bus, hand, drv = rig(desk6, sway(arm))
+    bus.inject(Fault("silent", servo_id=5, at_s=time.monotonic() + 0.2))
+    s = record_take(drv, tmp_path / "take.csv", RecordConfig(rate_hz=200.0, duration_s=3.0))
+    assert s.stop_reason == "fault" and s.exit_code == 1 and not s.ok
+    assert s.fault_servo_id == 5
+    assert "servo ID 5 (joint wrist_pitch) stopped answering" in s.message
+    assert "\n" not in s.message and "kept" in s.message
+    take = Trajectory.load_csv(tmp_path / "take.csv")
+    # The servo went silent 0.2 s after the fault was set up; the take starts after the arm's
+    # setup, which a busy machine may stretch, so only the end is bounded tightly.
+    assert take.t.shape[0] == s.samples >= 2 and 0.0 < take.t[-1] < 0.3
+
+
+def test_record_config_refuses_bad_values():
+    with pytest.raises(DriverError, match="rate_hz"):
+        RecordConfig(rate_hz=0)
+    with pytest.raises(DriverError, match="duration_s"):
+        RecordConfig(duration_s=-1)

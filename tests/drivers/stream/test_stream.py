@@ -1,0 +1,259 @@
+"""drivers.stream on the virtual bus: what goes on the wire, when; soft start; end states;
+every injected fault ends safely with a message naming the servo; clamps; the log after an
+interrupted run."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from stream_rig import make_rig
+
+from inbetween.drivers.dynamixel import DriverConfig, rad_from_ticks
+from inbetween.drivers.stream import StreamConfig, read_log, sleep_until, stream
+from inbetween.drivers.stream._stream import _PositionLookup
+from inbetween.planner.trajectory import Trajectory
+
+RATE = 200.0
+TICK = 2 * math.pi / 4096
+NAMES = ("base_yaw", "shoulder_pitch", "elbow_pitch", "wrist_roll", "wrist_pitch", "tool_roll")
+
+
+def _wave(duration_s: float = 0.4, amplitude: float = 0.3, offset: np.ndarray | None = None,
+          n: int = 41) -> Trajectory:
+    t = np.linspace(0.0, duration_s, n)
+    phase = np.arange(6) * 0.5
+    q = amplitude * np.sin(2 * np.pi * t[:, None] / duration_s + phase)
+    q = q - q[0] + (np.zeros(6) if offset is None else offset)
+    return Trajectory.from_positions(t, q, NAMES)
+
+
+def _decoded(rig, writes):  # noqa: ANN001, ANN202
+    """(times, goals in rad (n, 6)) of Sync Writes."""
+    t = np.array([w[0] for w in writes])
+    q = np.array([[float(rad_from_ticks(s, w[1][s.id])) for s in rig.arm.servos]
+                  for w in writes])
+    return t, q
+
+
+def test_wire_carries_the_planned_positions_at_the_planned_times(tmp_path):
+    traj = _wave()
+    rig = make_rig(traj.q[0])
+    rig.ser.sent.clear()
+    log_path = tmp_path / "log.csv"
+    summary = stream(rig.arm, traj, StreamConfig(rate_hz=RATE, log_path=log_path))
+    assert summary.ok and summary.stop_reason == "completed" and summary.exit_code == 0
+    assert summary.soft_start_s == pytest.approx(0.0, abs=1e-3)
+    log = read_log(log_path)
+    t_wire, q_wire = _decoded(rig, rig.ser.sync_writes())
+    assert len(t_wire) == summary.cycles == len(log["cycle"])
+    # Each packet's goals are the trajectory sampled at the logged send time, to one tick.
+    clip = ~np.isnan(log["t_clip_s"])
+    q_plan = traj.at_time(log["t_clip_s"][clip])[0]
+    assert np.max(np.abs(q_wire[clip] - q_plan)) <= TICK
+    # ...and the sample time is the send time: the wire timestamps follow t_send_s.
+    rel = t_wire - t_wire[0]
+    assert np.max(np.abs(rel - (log["t_send_s"] - log["t_send_s"][0]))) < 2e-3
+    # The packets are spaced on the absolute schedule: median lateness well under a period.
+    late = log["t_send_s"] - log["t_planned_s"]
+    assert np.median(late) < 0.5e-3 and summary.missed_deadlines <= 2
+    assert summary.cycles >= 0.9 * traj.duration * RATE
+    np.testing.assert_allclose(q_wire[-1], traj.q[-1], atol=TICK)
+
+
+def test_soft_start_never_jumps_and_reaches_the_first_pose(tmp_path):
+    start = np.array([0.6, -0.5, 0.8, -0.7, 0.5, -0.6])
+    traj = _wave(0.2, amplitude=0.02)
+    rig = make_rig(start)
+    rig.ser.sent.clear()
+    cfg = StreamConfig(rate_hz=RATE, soft_start_speed_fraction=0.8, log_path=tmp_path / "l.csv")
+    summary = stream(rig.arm, traj, cfg)
+    assert summary.ok
+    t, q = _decoded(rig, rig.ser.sync_writes())
+    np.testing.assert_allclose(q[0], start, atol=3 * TICK)  # starts where the arm is
+    log = read_log(tmp_path / "l.csv")
+    first_clip = log["phase"].index("clip")
+    assert first_clip > 10
+    vmax = rig.arm.velocity_limit
+    steps = np.abs(np.diff(q[:first_clip + 1], axis=0))
+    assert np.all(steps <= 0.8 * vmax * np.diff(t[:first_clip + 1])[:, None] + 2 * TICK)
+    expected = 1.875 * np.max(np.abs(traj.q[0] - start) / (0.8 * vmax))
+    assert summary.soft_start_s == pytest.approx(expected, rel=0.05)
+    assert log["t_send_s"][first_clip] >= summary.soft_start_s
+    np.testing.assert_allclose(q[first_clip], traj.q[0], atol=0.01)
+
+
+@pytest.mark.parametrize("end", ["hold", "limp", "home"])
+def test_stream_leaves_the_configured_end_state(end):
+    rig = make_rig(config=DriverConfig(home_speed_fraction=1.0, home_rate_hz=RATE))
+    summary = stream(rig.arm, _wave(0.15, 0.2), StreamConfig(rate_hz=RATE, end_state=end))
+    assert summary.ok and summary.end_state == end
+    torque = [rig.bus.servo(i).get("Torque Enable") for i in rig.arm.ids]
+    watchdog = [rig.bus.servo(i).get("Bus Watchdog") for i in rig.arm.ids]
+    assert torque == ([0] * 6 if end == "limp" else [1] * 6)
+    assert watchdog == [0] * 6  # cleared, so that a held pose stays held
+    goals = rig.ser.sync_writes()[-1][1]
+    target = rig.model_arm.home if end == "home" else _wave(0.15, 0.2).q[-1]
+    assert goals == dict(zip(rig.arm.ids, rig.arm.goal_ticks(target).tolist(), strict=True))
+
+
+FAULTS = [
+    ("drop", {}, "silent", "servo ID 3 (joint elbow_pitch) did not answer"),
+    ("corrupt", {}, None, "servo ID 3 (joint elbow_pitch)"),
+    ("delay", {"delay_s": 0.05}, None, "servo ID 3 (joint elbow_pitch)"),
+    ("silent", {}, "silent", "servo ID 3 (joint elbow_pitch) did not answer"),
+    ("hardware_error", {"error_bits": 0x20}, "hardware",
+     "servo ID 3 (joint elbow_pitch) reports a hardware error: overload"),
+]
+
+
+@pytest.mark.parametrize(("kind", "kw", "fault_kind", "text"), FAULTS, ids=[f[0] for f in FAULTS])
+def test_every_bus_fault_stops_safely_naming_the_servo(tmp_path, kind, kw, fault_kind, text):
+    rig = make_rig(config=DriverConfig(end_state="limp"))
+    rig.fault_soon(kind, 3, after=40, **kw)
+    summary = stream(rig.arm, _wave(1.0), StreamConfig(rate_hz=RATE, log_path=tmp_path / "l.csv"))
+    assert not summary.ok and summary.stop_reason == "fault" and summary.exit_code == 1
+    fault = summary.faults[0]
+    assert fault.servo_id == 3 and fault.joint == "elbow_pitch"
+    assert fault_kind is None or fault.kind == fault_kind
+    assert text in fault.message and text in summary.message
+    assert summary.cycles < 0.9 * RATE  # stopped early
+    for i in (1, 2, 4, 5, 6):  # limp: every servo that still listens has its torque off
+        assert rig.bus.servo(i).get("Torque Enable") == 0
+    assert len(read_log(tmp_path / "l.csv")["cycle"]) == summary.cycles
+
+
+@pytest.mark.parametrize("end", ["limp", "hold"])
+def test_a_stalled_host_trips_the_bus_watchdog_and_the_stream_stops_naming_the_servo(
+        tmp_path, end):
+    rig = make_rig(config=DriverConfig(end_state=end, watchdog_s=0.1))
+    stalled: list[int] = []
+
+    def progress(phase, elapsed, total):  # noqa: ANN001, ANN202
+        if elapsed > 0.1 and not stalled:
+            stalled.append(len(rig.ser.sync_writes()))
+            time.sleep(0.3)  # no instruction for 300 ms: every servo's 100 ms watchdog trips
+
+    log_path = tmp_path / "l.csv"
+    summary = stream(rig.arm, _wave(1.0), StreamConfig(rate_hz=RATE, error_poll_s=0.1,
+                                                       log_path=log_path), progress=progress)
+    assert not summary.ok and summary.stop_reason == "fault" and summary.exit_code == 1
+    assert len(summary.faults) == 1
+    fault = summary.faults[0]
+    assert fault.kind == "watchdog" and fault.joint == rig.arm.joint_of(fault.servo_id)
+    text = (f"servo ID {fault.servo_id} (joint {fault.joint}): bus watchdog tripped (no "
+            f"instruction for more than 100 ms); the servo stopped")
+    assert fault.message == text and text in summary.message
+    # Found within one round of the poll after the stall (6 servos, one every 0.1/6 s).
+    assert summary.cycles < 0.9 * RATE
+    log = read_log(log_path)
+    assert len(log["cycle"]) == summary.cycles and list(log["cycle"]) == sorted(log["cycle"])
+    assert log_path.read_text().endswith("\n")
+    # The end state is reached: the watchdog cleared, so the servos take goals again.
+    torque = [rig.bus.servo(i).get("Torque Enable") for i in rig.arm.ids]
+    assert torque == ([0] * 6 if end == "limp" else [1] * 6)
+    assert [rig.bus.servo(i).get("Bus Watchdog") for i in rig.arm.ids] == [0] * 6
+
+
+def test_a_normal_stream_with_the_watchdog_armed_polls_it_and_never_trips():
+    rig = make_rig(config=DriverConfig(watchdog_s=0.1))
+    rig.ser.sent.clear()
+    summary = stream(rig.arm, _wave(0.4), StreamConfig(rate_hz=RATE, error_poll_s=0.1))
+    assert summary.ok and summary.exit_code == 0 and not summary.faults
+    table = rig.arm.tables[0]
+    start = min(table.item(n).address for n in ("Hardware Error Status", "Bus Watchdog"))
+    polled = {p.id for _, p in rig.ser.packets()
+              if p.instruction == 0x02 and p.params[0] | p.params[1] << 8 == start}
+    assert polled == set(rig.arm.ids)  # every servo's watchdog was read, none had tripped
+
+
+def test_a_transient_fault_is_retried_and_the_stream_completes():
+    rig = make_rig()
+    rig.fault_soon("drop", 2, after=30, count=2)
+    summary = stream(rig.arm, _wave(0.3), StreamConfig(rate_hz=RATE))
+    assert summary.ok and summary.read_failures == 2
+    assert any("servo ID 2" in n for n in summary.notes)
+
+
+def test_clamps_are_counted_logged_and_never_exceeded(tmp_path):
+    traj = _wave(0.3, amplitude=0.5, offset=np.array([0, 1.6, 0, 0, 0, 0]))
+    rig = make_rig(traj.q[0].clip(rig_lower := -1.75, 1.75))
+    summary = stream(rig.arm, traj, StreamConfig(rate_hz=RATE, log_path=tmp_path / "l.csv"))
+    assert rig_lower < 0 and summary.ok
+    assert summary.clamps["shoulder_pitch"] > 0
+    assert sum(v for k, v in summary.clamps.items() if k != "shoulder_pitch") == 0
+    log = read_log(tmp_path / "l.csv")
+    clamped_rows = [c for c in log["clamped"] if c]
+    assert len(clamped_rows) == summary.clamps["shoulder_pitch"]
+    assert set(clamped_rows) == {"shoulder_pitch"}
+    _, q = _decoded(rig, rig.ser.sync_writes())
+    assert q[:, 1].max() <= rig.arm.upper[1] + TICK
+    assert "clamps" in summary.message and str(summary.clamps["shoulder_pitch"]) in summary.message
+
+
+def test_interrupted_run_leaves_a_complete_log_and_the_end_state(tmp_path):
+    rig = make_rig(config=DriverConfig(end_state="limp"))
+    calls = []
+
+    def progress(phase, elapsed, total):  # noqa: ANN001, ANN202
+        calls.append((phase, elapsed, total))
+        if elapsed > 0.1:
+            raise KeyboardInterrupt
+
+    log_path = tmp_path / "log.csv"
+    summary = stream(rig.arm, _wave(1.0), StreamConfig(rate_hz=RATE, log_path=log_path),
+                     progress=progress)
+    assert summary.stop_reason == "interrupted" and summary.exit_code == 130 and not summary.ok
+    log = read_log(log_path)
+    assert len(log["cycle"]) == summary.cycles == len(calls)
+    assert list(log["cycle"]) == sorted(log["cycle"])
+    assert not any(np.isnan(log["cmd_base_yaw"]))
+    assert log_path.read_text().endswith("\n")
+    assert all(rig.bus.servo(i).get("Torque Enable") == 0 for i in rig.arm.ids)
+    assert calls[-1][2] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_feedback_every_k_cycles_and_summary_json(tmp_path):
+    rig = make_rig()
+    summary = stream(rig.arm, _wave(0.2), StreamConfig(rate_hz=RATE, feedback_every=4,
+                                                       log_path=tmp_path / "l.csv"))
+    log = read_log(tmp_path / "l.csv")
+    has = ~np.isnan(log["meas_base_yaw"])
+    assert list(np.flatnonzero(has)) == [k for k in range(len(has)) if log["cycle"][k] % 4 == 0]
+    d = json.loads(json.dumps(summary.to_dict()))
+    assert d["ok"] and set(d["tracking_rms_rad"]) == set(NAMES)
+    assert d["jitter_p99_ms"] >= d["jitter_p50_ms"] >= 0
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 30), st.integers(0, 2**31))
+def test_cycle_sampler_equals_trajectory_at_time(n, seed):
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.uniform(0.01, 0.3, n))
+    traj = Trajectory.from_positions(t, rng.normal(size=(n, 6)), NAMES)
+    sample = _PositionLookup(traj)
+    for x in rng.uniform(t[0] - 0.2, t[-1] + 0.2, 50):
+        np.testing.assert_allclose(sample(float(x)), traj.at_time(x)[0], atol=1e-12)
+
+
+def test_sleep_until_sleeps_short_of_the_deadline_then_spins_to_it():
+    now = [10.0]
+    slept: list[float] = []
+
+    def clock() -> float:
+        now[0] += 1e-4  # each look at the clock takes 0.1 ms
+        return now[0]
+
+    def sleep(s: float) -> None:
+        slept.append(s)
+        now[0] += s
+
+    at = sleep_until(10.05, 0.01, clock, sleep)
+    assert slept == [pytest.approx(0.05 - 1e-4 - 0.01)]
+    assert 10.05 <= at < 10.05 + 1e-4 and at == now[0]
+    assert sleep_until(9.0, 0.01, clock, sleep) == now[0] and len(slept) == 1  # late: no wait
