@@ -1,6 +1,6 @@
 """The standard IK benchmark on desk6: planner.ik (batched, one at a time) against ikpy.
 
-TRAC-IK's method (see /work/shared/reference/anchors.md): configurations drawn uniformly within
+TRAC-IK's method (Beeson and Ames, 2015): configurations drawn uniformly within
 the joint limits, forward kinematics gives the target pose, full-pose IK from the mid-range
 seed; success = position error < 1e-5 m and rotation error < 1e-5 rad, measured with our
 forward kinematics for every solver; failed solves count in the time. Also a warm seed (the

@@ -9,42 +9,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from inbetween.planner.arrays import frozen_array
 from inbetween.planner.errors import PlannerError
+from inbetween.planner.kinematics import Chain
 
-__all__ = ["Arm", "KinematicChain"]
-
-
-class KinematicChain(Protocol):
-    """What an arm's ``chain`` offers; :class:`planner.kinematics.Chain` is the one in use.
-
-    Typed by its shape, so that the arm needs no import of the kinematics. ``q`` is
-    ``(..., n_joints)`` (rad; m for a slide joint); ``fk`` gives ``world_from_ee (..., 4, 4)``
-    (metres), ``fk_all`` the frames ``(..., n_joints + 1, 4, 4)``, ``fk_and_jacobian`` the
-    pose and the Jacobian ``(..., 6, n_joints)``.
-    """
-
-    @property
-    def joint_names(self) -> tuple[str, ...]: ...
-
-    @property
-    def joint_kinds(self) -> tuple[str, ...]: ...
-
-    @property
-    def ee(self) -> str: ...
-
-    @property
-    def n_joints(self) -> int: ...
-
-    def fk(self, q: np.ndarray) -> np.ndarray: ...
-
-    def fk_all(self, q: np.ndarray) -> np.ndarray: ...
-
-    def fk_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+__all__ = ["Arm"]
 
 
 def _vector(values: Sequence[float] | np.ndarray | None, n: int, default: float) -> np.ndarray:
@@ -68,8 +41,8 @@ class Arm:
         acceleration_limit: rad/s², ``inf`` where unknown.
         effort_limit: N·m the joint's actuator can give (the servo's stall torque), ``inf``
             where unknown.
-        chain: the kinematic chain (a ``planner.kinematics.Chain``, see
-            :class:`KinematicChain`) or ``None`` for an arm described by its limits only.
+        chain: the kinematic chain (:class:`~inbetween.planner.kinematics.Chain`), or
+            ``None`` for an arm described by its limits only.
         mjcf_path: the MJCF file the arm came from, if any (the simulator reloads it).
         ee: the name of the end-effector site or body the chain ends at.
         home: the rest pose, radians (zeros unless the arm says otherwise).
@@ -82,7 +55,7 @@ class Arm:
     velocity_limit: np.ndarray | None = None
     acceleration_limit: np.ndarray | None = None
     effort_limit: np.ndarray | None = None
-    chain: KinematicChain | None = None
+    chain: Chain | None = None
     mjcf_path: str | None = None
     ee: str | None = None
     home: np.ndarray | None = None

@@ -1,5 +1,5 @@
 """drivers.errors: the drivers' error root is an OSError (an IOError) and its timeout is also
-a TimeoutError, as DESIGN.md says, so callers can catch either builtin."""
+a TimeoutError, as docs/architecture.md says, so callers can catch either builtin."""
 
 from __future__ import annotations
 

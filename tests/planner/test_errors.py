@@ -1,4 +1,4 @@
-"""planner.errors: the planner's one error root is a ValueError (DESIGN.md), so callers that
+"""planner.errors: the planner's one error root is a ValueError (docs/architecture.md), so callers that
 catch ValueError catch it, and it carries its one-line message unchanged."""
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ from inbetween.drivers.dynamixel import (
 )
 from inbetween.drivers.dynamixel._protocol import HEADER, stuff, unstuff
 
-# (bytes before CRC, CRC_L CRC_H) from shared/reference/dynamixel.md (e-Manual examples).
+# (bytes before CRC, CRC_L CRC_H) from the examples of the ROBOTIS e-Manual (Protocol 2.0).
 VECTORS = [
     ("FF FF FD 00 01 03 00 01", "19 4E"),
     ("FF FF FD 00 01 07 00 55 00 06 04 26", "65 5D"),
