@@ -7,6 +7,7 @@ from __future__ import annotations
 import ast
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -234,8 +235,12 @@ def test_a_regular_install_is_one_package_beside_a_users_models_and_drivers(tmp_
     """The wheel holds one top-level package; unpacked into a folder where a user's project has
     its own ``models.py`` and ``drivers/``, ``inbetween`` imports from the wheel and
     ``import planner`` fails."""
+    # built from a copy: setuptools writes build/ beside the sources it builds
+    source = tmp_path / "source"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".*_cache", ".hypothesis"))
     wheels = tmp_path / "wheels"
-    build = subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "-q",
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "-q",
                             "-w", str(wheels)], capture_output=True, text=True, timeout=600)
     assert build.returncode == 0, build.stderr
     (wheel,) = wheels.glob("inbetween-*.whl")

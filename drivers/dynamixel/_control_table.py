@@ -30,6 +30,7 @@ __all__ = [
     "ControlTable",
     "Item",
     "UnitInfo",
+    "baud_index",
     "known_models",
     "load_control_table",
     "model_name_for_number",
@@ -41,6 +42,26 @@ BAUD_BPS: Mapping[int, int] = MappingProxyType({
     0: 9600, 1: 57600, 2: 115200, 3: 1_000_000, 4: 2_000_000, 5: 3_000_000,
     6: 4_000_000, 7: 4_500_000,
 })
+
+
+def baud_index(baud_bps: int, where: str) -> int:
+    """The Baud Rate (8) item value for a rate, the inverse of :data:`BAUD_BPS`.
+
+    Args:
+        baud_bps: bits per second.
+        where: what asks (``"virtual bus"``, ``"bus --baud"``), the head of the error message.
+
+    Returns:
+        The item value, 0…7.
+
+    Raises:
+        DriverError: ``baud_bps`` is not an X-series rate; the message names it and the rates.
+    """
+    for index, bps in BAUD_BPS.items():
+        if bps == baud_bps:
+            return index
+    raise DriverError(f"{where}: {baud_bps} baud is not an X-series rate "
+                      f"({sorted(BAUD_BPS.values())})")
 
 _INDEX_FILE = "dynamixel.model"
 

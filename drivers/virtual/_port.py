@@ -19,7 +19,7 @@ from collections.abc import Callable
 import dynamixel_sdk
 import numpy as np
 
-from inbetween.drivers.dynamixel import BAUD_BPS, ticks_from_rad
+from inbetween.drivers.dynamixel import baud_index, ticks_from_rad
 from inbetween.drivers.errors import DriverError
 from inbetween.drivers.sim import SimPlant
 from inbetween.models import HardwareMap
@@ -205,10 +205,7 @@ def virtual_serial(hardware: HardwareMap, arm: Arm, *, baud: int = 1_000_000,
     Returns:
         The port, at ``baud``; its ``bus`` is the :class:`~drivers.virtual.VirtualBus`.
     """
-    index = {bps: k for k, bps in BAUD_BPS.items()}.get(baud)
-    if index is None:
-        raise DriverError(f"virtual bus: {baud} baud is not an X-series rate "
-                          f"({sorted(BAUD_BPS.values())})")
+    index = baud_index(baud, "virtual bus")
     q = np.array(arm.home if start_rad is None else start_rad, dtype=float)
     by_joint = {s.joint: s for s in hardware.servos}
     specs = [by_joint[j] for j in arm.joint_names]

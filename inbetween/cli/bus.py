@@ -6,8 +6,6 @@ import argparse
 import json
 import sys
 
-from inbetween.drivers import DriverError
-
 from ._shared import parse_ids
 
 __all__ = ["add", "run"]
@@ -27,14 +25,11 @@ def run(args: argparse.Namespace) -> int:
     import signal
     import threading
 
-    from inbetween.drivers.dynamixel import BAUD_BPS
+    from inbetween.drivers.dynamixel import baud_index
     from inbetween.drivers.virtual import VirtualBus, VirtualServo, serve_pty
 
-    baud_index = {bps: k for k, bps in BAUD_BPS.items()}.get(args.baud)
-    if baud_index is None:
-        raise DriverError(
-            f"bus --baud {args.baud}: not an X-series rate ({sorted(BAUD_BPS.values())})")
-    bus = VirtualBus([VirtualServo(args.model, i, baud_index=baud_index) for i in args.ids])
+    index = baud_index(args.baud, "bus --baud")
+    bus = VirtualBus([VirtualServo(args.model, i, baud_index=index) for i in args.ids])
     path, stop = serve_pty(bus)
     if args.json:
         sys.stdout.write(json.dumps({"path": path, "ids": args.ids, "model": args.model,

@@ -181,6 +181,7 @@ def test_cli_calibrate_virtual_then_play_and_scan_with_it(tmp_path, capsys):
     (["scan", "--arm", "omx4", "--hardware", "DESK"], "not a joint of arm omx4"),
     (["calibrate", "--port", "virtual", "-o", "out.txt"], "a hardware map is a .toml file"),
     (["calibrate", "--port", "/dev/no-such-port", "-o", "x.toml"], "cannot open"),
+    (["bus", "--pty", "--baud", "12345"], "bus --baud: 12345 baud is not an X-series rate"),
 ])
 def test_cli_user_errors_are_one_line_exit_2(tmp_path, argv, words):
     clip = tmp_path / "tiny.toml"

@@ -8,6 +8,8 @@ import pytest
 from dynamixel_easy_sdk.control_table import ControlTable as EasyTable
 
 from inbetween.drivers.dynamixel import (
+    BAUD_BPS,
+    baud_index,
     known_models,
     load_control_table,
     model_name_for_number,
@@ -79,3 +81,9 @@ def test_frozen():
         t.model_number = 1  # type: ignore[misc]
     with pytest.raises(TypeError):
         t.items["Goal Position"] = None  # type: ignore[index]
+
+
+def test_baud_index_inverts_the_baud_table_and_names_a_rate_it_lacks():
+    assert all(baud_index(bps, "here") == k for k, bps in BAUD_BPS.items())
+    with pytest.raises(DriverError, match=r"^bus --baud: 12345 baud is not an X-series rate \(\[9600, "):
+        baud_index(12345, "bus --baud")
