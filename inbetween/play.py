@@ -10,6 +10,8 @@ with wire timing at the chosen baud), optionally coupled to the MuJoCo arm
 from __future__ import annotations
 
 import sys
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TextIO
 
@@ -59,16 +61,20 @@ class PlayResult:
 
 def play(trajectory: Trajectory, hardware: HardwareMap, arm: Arm, *, port: str | Any = "virtual",
          driver_config: DriverConfig | None = None, stream_config: StreamConfig | None = None,
-         sim: bool = False, progress: StreamProgress | None = None) -> PlayResult:
+         sim: bool = False, progress: StreamProgress | None = None,
+         clock: Callable[[], float] = time.monotonic,
+         sleep: Callable[[float], None] = time.sleep) -> PlayResult:
     """Scan, prepare and stream ``trajectory`` to the arm on ``port``; never raises for a
     fault of the bus or Ctrl-C (the result says); the arm ends in the configured end state.
 
-    ``port``: ``"virtual"``, a port name, or a pyserial-like object.
+    ``port``: ``"virtual"``, a port name, or a pyserial-like object. ``clock`` (s) and
+    ``sleep`` are the driver's and so the stream's time: a simulation passes its own, with a
+    port whose bus runs on that clock.
     """
     cfg = driver_config or DriverConfig()
     target = virtual_serial(hardware, arm, baud=cfg.baud, sim=sim) if port == "virtual" else port
     name = port if isinstance(port, str) else "serial"
-    drv = DynamixelArm.from_hardware_map(hardware, arm, target, cfg)
+    drv = DynamixelArm.from_hardware_map(hardware, arm, target, cfg, clock=clock, sleep=sleep)
     with drv:
         found = drv.scan()
         if not found.ok:

@@ -6,7 +6,9 @@ from __future__ import annotations
 import json
 
 import numpy as np
+from stream_rig import SimClock, on_sim_clock
 
+import inbetween.play as play_module
 from inbetween.drivers.dynamixel import DriverConfig, scan
 from inbetween.drivers.stream import StreamConfig, read_log
 from inbetween.drivers.virtual import virtual_serial
@@ -46,10 +48,14 @@ def test_progress_bar_draws_one_line(tmp_path):
     assert text.endswith("\n") and "[##########]" in text and "1.00/1.00 s" in text
 
 
-def test_play_with_sim_reads_back_the_mujoco_arm_following_the_plan(tmp_path):
+def test_play_with_sim_reads_back_the_mujoco_arm_following_the_plan(tmp_path, monkeypatch):
     """What ``inbetween play --sim`` runs: the bus with wire timing, coupled to MuJoCo desk6.
     Bus times come from the instructions' end on the wire and from reads in between; the
-    plant must take all of them (it once stepped half a step past one and refused the next)."""
+    plant must take all of them (it once stepped half a step past one and refused the next).
+    On a simulated clock (the bus's, the driver's and the stream's): every cycle is on time
+    however busy the machine, so each of the 81 clip samples is streamed and read back."""
+    clock = SimClock()
+    monkeypatch.setattr(play_module, "virtual_serial", on_sim_clock(clock, virtual_serial))
     hw, arm = load_hardware_map("desk6"), load_arm("desk6")
     t = np.linspace(0.0, 0.8, 81)
     wave = np.sin(np.pi * t / 0.8)[:, None] ** 2 * np.radians([15, 10, -15, 20, 15, 20])
@@ -59,11 +65,13 @@ def test_play_with_sim_reads_back_the_mujoco_arm_following_the_plan(tmp_path):
     # reaches the clip 4-5 degrees behind (more the longer prepare took), too close to 5.
     result = play(traj, hw, arm, sim=True,
                   stream_config=StreamConfig(rate_hz=100, log_path=log,
-                                             soft_start_speed_fraction=0.5))
+                                             soft_start_speed_fraction=0.5),
+                  clock=clock, sleep=clock.sleep)
     assert result.ok, result.message
+    assert result.summary.missed_deadlines == 0
     rows = read_log(log)
     clip = np.asarray(rows["phase"]) == "clip"
-    assert clip.sum() >= 75
+    assert clip.sum() == 81
     for name in arm.joint_names:
         cmd = np.asarray(rows[f"cmd_{name}"])[clip]
         meas = np.asarray(rows[f"meas_{name}"])[clip]

@@ -10,6 +10,7 @@ very request it answered, and :func:`assert_goals_safe` checks every goal on the
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -77,8 +78,8 @@ class TruthBus(VirtualBus):
 class TapSerial(VirtualSerial):
     """A VirtualSerial that records every write with its bus time (``time.monotonic()``)."""
 
-    def __init__(self, bus: VirtualBus) -> None:
-        super().__init__(bus)
+    def __init__(self, bus: VirtualBus, **kw) -> None:  # noqa: ANN003  (VirtualSerial's)
+        super().__init__(bus, **kw)
         self.sent: list[tuple[float, bytes]] = []
 
     def write(self, data):  # noqa: ANN001, ANN201
@@ -168,6 +169,23 @@ class SimSerial(TapSerial):
         if not data:
             self.bus.clock.sleep(self.poll_s)
         return data
+
+
+def on_sim_clock(clock: SimClock, make_port: Callable[..., VirtualSerial]
+                 ) -> Callable[..., SimSerial]:
+    """``make_port`` (e.g. ``drivers.virtual.virtual_serial``) with its bus moved onto
+    ``clock``: the clock first catches up with the bus's own time (its servos were set
+    going on ``time.monotonic``, and the emulation never goes back), and the port is a
+    :class:`SimSerial` onto that bus at the same baud. Pass ``clock`` and ``clock.sleep``
+    to the driver too (``play(..., clock=, sleep=)``)."""
+
+    def make(*args, **kw) -> SimSerial:  # noqa: ANN002, ANN003
+        ser = make_port(*args, **kw)
+        clock.t = max(clock.t, ser.bus.clock())
+        ser.bus.clock = clock
+        return SimSerial(ser.bus, port=ser.port, baudrate=ser.baudrate)
+
+    return make
 
 
 @dataclass
