@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import json
 import sys
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -108,9 +110,12 @@ def run_demo(out_dir: Path, *, port: str = "virtual", rate_hz: float = 100.0,
 
 
 def demo(out_dir: Path, *, port: str = "virtual", rate_hz: float = 100.0,
-         progress: bool = True, video_size_px: tuple[int, int] = VIDEO_SIZE_PX) -> DemoResult:
+         progress: bool = True, video_size_px: tuple[int, int] = VIDEO_SIZE_PX,
+         clock: Callable[[], float] = time.monotonic,
+         sleep: Callable[[float], None] = time.sleep) -> DemoResult:
     """Plan, validate, stream and write the demo's folder; see the module's docstring.
-    ``video_size_px``: ``(width, height)`` of ``motion.mp4``, pixels."""
+    ``video_size_px``: ``(width, height)`` of ``motion.mp4``, pixels. ``clock`` (s) and
+    ``sleep``: the stream's time (see :func:`inbetween.play.play`)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     arm = load_arm("desk6")
     hardware = load_hardware_map("desk6")
@@ -129,7 +134,7 @@ def demo(out_dir: Path, *, port: str = "virtual", rate_hz: float = 100.0,
               "(the virtual servos are driven by the simulated arm)", file=sys.stderr)
     played = play(traj, hardware, arm, port=port, sim=(port == "virtual"),
                   stream_config=StreamConfig(rate_hz=rate_hz, log_path=files["stream_log"]),
-                  progress=progress_bar() if progress else None)
+                  progress=progress_bar() if progress else None, clock=clock, sleep=sleep)
     report = sim_report.to_dict()
     report["checks"].append(_stream_check(played))
     if played.summary is not None:

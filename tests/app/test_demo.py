@@ -6,14 +6,24 @@ import json
 
 import av
 import numpy as np
+import pytest
+from stream_rig import SimClock, on_sim_clock
 
+import inbetween.play as play_module
 from inbetween.cli import main
 from inbetween.demo import DEMO_CLIPS, demo
+from inbetween.drivers.virtual import virtual_serial
 from inbetween.planner.trajectory import Trajectory
 
 
-def test_the_demo_plans_validates_streams_and_writes_its_folder(tmp_path):
-    result = demo(tmp_path, progress=False)
+def test_the_demo_plans_validates_streams_and_writes_its_folder(tmp_path, monkeypatch):
+    """The whole demo, its stream on a simulated clock (the bus's, the driver's and the
+    stream's: every deadline is met however busy the machine, and no time is spent waiting
+    for the 12.5 s of the clips). The demo's stream in real time: benchmarks/bench_stream.py
+    (``play --sim`` at 100 Hz)."""
+    clock = SimClock()
+    monkeypatch.setattr(play_module, "virtual_serial", on_sim_clock(clock, virtual_serial))
+    result = demo(tmp_path, progress=False, clock=clock, sleep=clock.sleep)
     assert result.ok, (tmp_path / "summary.txt").read_text()
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["ok"] is True
@@ -21,9 +31,10 @@ def test_the_demo_plans_validates_streams_and_writes_its_folder(tmp_path):
     assert {"tracking", "effort", "ground_contact", "self_collision", "stream"} <= set(names)
     assert report["clips"] == [p.name for p in DEMO_CLIPS]
     stream = report["stream"]
-    # Real time on a shared machine: a deadline or two may slip, never a run of them.
-    assert stream["ok"] and stream["missed_deadlines"] <= 0.01 * stream["cycles"]
-    assert stream["achieved_rate_hz"] > 95.0
+    # Every cycle on its deadline: the clips' 100 Hz, end to end.
+    assert stream["ok"] and stream["missed_deadlines"] == 0
+    assert stream["cycles"] == round(stream["streamed_s"] * 100) + 1
+    assert stream["achieved_rate_hz"] == pytest.approx(100.0, rel=1e-3)
     # Every streamed cycle is in the log, and the servos (the simulated arm) followed the plan.
     traj = Trajectory.load_csv(tmp_path / "trajectory.csv")
     log_lines = (tmp_path / "stream_log.csv").read_text().splitlines()
