@@ -275,16 +275,21 @@ def _long_wave(seconds: float) -> Trajectory:
     return Trajectory.from_positions(t, q - q[0], NAMES)
 
 
+# Simulated seconds of the long runs below: 2000 cycles at 100 Hz, twenty of the budget's
+# 1 s windows (what a longer run repeats), with about 240 late replies (40 combined ones).
+LONG_S = 20.0
+
+
 def test_a_long_stream_with_late_replies_runs_to_its_end_in_simulated_time():
-    """One simulated minute at 100 Hz (6000 cycles) with 2 % of the replies 25–35 ms late:
-    the stream completes; each late reply costs its servo about one reading. The budget has
-    no whole-run count, so a longer run at the same rate of faults ends the same way (the
-    30-minute run is in benchmarks/bench_long_run.py)."""
+    """20 simulated seconds at 100 Hz (2000 cycles, twenty of the budget's windows) with 2 % of
+    the replies 25–35 ms late: the stream completes; each late reply costs its servo about
+    one reading. The budget has no whole-run count, so a longer run at the same rate of
+    faults ends the same way (the 30-minute run is in benchmarks/bench_long_run.py)."""
     from inbetween.drivers.virtual import Fault
 
     rig = _sim_rig(faults=[Fault("late", probability=0.02, delay_s=0.025, delay_max_s=0.035)])
-    summary = stream(rig.arm, _long_wave(60.0), StreamConfig(rate_hz=100.0, spin_s=0.0))
-    assert summary.ok and summary.cycles == 6001, summary.message
+    summary = stream(rig.arm, _long_wave(LONG_S), StreamConfig(rate_hz=100.0, spin_s=0.0))
+    assert summary.ok and summary.cycles == LONG_S * 100 + 1, summary.message
     share = np.array(list(summary.failures_by_joint.values())) / summary.cycles
     assert np.all((share > 0.01) & (share < 0.06))
     assert max(summary.peak_failure_share.values()) < 0.2       # the window's limit
@@ -294,7 +299,7 @@ def test_a_long_stream_with_late_replies_runs_to_its_end_in_simulated_time():
 
 @pytest.mark.parametrize("strategy", ["indirect", None])
 def test_replies_exactly_30_ms_late_are_never_taken_and_each_costs_one_reading(strategy):
-    """One simulated minute at 100 Hz with 2 % of the replies exactly three periods late:
+    """20 simulated seconds at 100 Hz with 2 % of the replies exactly three periods late:
     each lands in its own servo's slot of a later read, where only its Realtime Tick tells
     it from the answer. Every reading reported is that very request's answer (the
     emulator's truth), and the failed readings are about one per late reply (beside the
@@ -307,8 +312,8 @@ def test_replies_exactly_30_ms_late_are_never_taken_and_each_costs_one_reading(s
     rig = _sim_rig(faults=[Fault("late", probability=0.02, delay_s=0.03)],
                    read_strategy=strategy)
     readings = check_readings(rig)
-    summary = stream(rig.arm, _long_wave(60.0), StreamConfig(rate_hz=100.0, spin_s=0.0))
-    assert summary.ok and summary.cycles == 6001, summary.message
+    summary = stream(rig.arm, _long_wave(LONG_S), StreamConfig(rate_hz=100.0, spin_s=0.0))
+    assert summary.ok and summary.cycles == LONG_S * 100 + 1, summary.message
     assert readings.wrong() == []
     stale = sum(fb.stale for fb, _ in readings.reads)
     late = rig.bus._uses[0]
