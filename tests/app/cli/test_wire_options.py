@@ -7,7 +7,6 @@ line, exit 2."""
 from __future__ import annotations
 
 import json
-import time
 from dataclasses import replace
 
 import pytest
@@ -32,6 +31,34 @@ def _clip(tmp_path, duration: float = 0.3):  # noqa: ANN001, ANN202
     path = tmp_path / "clip.toml"
     path.write_text(CLIP.format(duration=duration))
     return str(path)
+
+
+def _buses(monkeypatch, module) -> list:  # noqa: ANN001
+    """The virtual buses ``module.virtual_serial`` builds from now on, in order."""
+    real, buses = module.virtual_serial, []
+
+    def keeping(*args, **kw):  # noqa: ANN002, ANN003, ANN202
+        ser = real(*args, **kw)
+        buses.append(ser.bus)
+        return ser
+
+    monkeypatch.setattr(module, "virtual_serial", keeping)
+    return buses
+
+
+def _after_calls(n: int, act, progress=None):  # noqa: ANN001, ANN202
+    """A stream progress callback that calls ``act()`` at its ``n``-th call (cycle), and
+    passes every call on to ``progress``."""
+    calls = [0]
+
+    def counting(phase, elapsed_s, total_s):  # noqa: ANN001, ANN202
+        calls[0] += 1
+        if calls[0] == n:
+            act()
+        if progress is not None:
+            progress(phase, elapsed_s, total_s)
+
+    return counting
 
 
 def test_latency_ms_is_the_read_allowance_and_the_default_is_measured(tmp_path, capsys):
@@ -63,23 +90,18 @@ def test_max_outage_ms_sets_how_soon_a_silent_servo_stops_the_stream(tmp_path, c
                                                                     monkeypatch, outage_ms,
                                                                     in_a_row):
     """At 200 Hz a servo unread for 30 ms is 5 failed reads in a row (the default 100 ms:
-    19): the stop says so, and the longest outage is that many reads."""
-    real = play_module.virtual_serial
-
-    def unplugging(*args, **kw):  # noqa: ANN002, ANN003, ANN202
-        ser = real(*args, **kw)
-        ser.bus.inject(Fault("silent", servo_id=4, at_s=time.monotonic() + 1.5))
-        return ser
-
+    19): the stop says so, and the longest outage is that many reads. Servo 4 is unplugged
+    at the stream's 100th cycle (by count: however slowly a busy machine gets there)."""
+    buses = _buses(monkeypatch, play_module)
     real_stream = play_module.stream
 
-    def unwatched(drv, *args, **kw):  # noqa: ANN001, ANN002, ANN003, ANN202
+    def unwatched(drv, trajectory, config, progress=None):  # noqa: ANN001, ANN202
         # No Bus Watchdog: a loaded machine may hold this process back 100 ms (a host
         # stall, which trips it: the watchdog tests cover that, it is not the point here).
         drv.config = replace(drv.config, watchdog_s=0)
-        return real_stream(drv, *args, **kw)
+        return real_stream(drv, trajectory, config, _after_calls(
+            100, lambda: buses[0].inject(Fault("silent", servo_id=4)), progress))
 
-    monkeypatch.setattr(play_module, "virtual_serial", unplugging)
     monkeypatch.setattr(play_module, "stream", unwatched)
     extra = [] if outage_ms is None else ["--max-outage-ms", str(outage_ms)]
     code = main(["play", _clip(tmp_path, 3.0), "--rate", "200", "--json", *extra])
@@ -98,7 +120,11 @@ def test_record_latency_ms_is_the_read_allowance(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)
     notes = d["take"]["notes"]
     assert any("allowance 4.00 ms beyond the wire (given)" in n for n in notes), notes
-    assert d["take"]["samples"] >= 25
+    # every deadline of 0.3 s at 100 Hz is a sample, or counted as missed or skipped (a
+    # busy machine's stalls cost samples, not the count)
+    take = d["take"]
+    assert take["samples"] + take["missed_deadlines"] + take["skipped_samples"] == 31
+    assert take["samples"] > 0
     assert main(["record", str(out), "--latency-ms", "-1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--latency-ms -1.0 outside (0, 1000] ms" in err[0]
@@ -110,15 +136,24 @@ def test_record_max_outage_ms_sets_how_soon_a_silent_servo_ends_the_take(tmp_pat
                                                                         in_a_row):
     """At 100 Hz a servo whose replies are all cut short, unread for 50 ms, is 4 samples in a
     row lost (the default 500 ms: 49, looser than play's 100 ms since the arm is limp); the
-    take so far stays on disk."""
-    real = record_module.virtual_serial
+    take so far stays on disk: every sample taken before servo 3's replies were cut short
+    (from the take's 60th sample on, by count: however slowly a busy machine gets there)."""
+    buses = _buses(monkeypatch, record_module)
+    real_take = record_module.record_take
+    elapsed: list[float] = []   # each sample's time, as the take's progress tells it
 
-    def corrupting(*args, **kw):  # noqa: ANN002, ANN003, ANN202
-        ser = real(*args, **kw)
-        ser.bus.inject(Fault("truncate", servo_id=3, keep_bytes=9, at_s=time.monotonic() + 1.0))
-        return ser
+    def cut_short(drv, path, config, progress=None):  # noqa: ANN001, ANN202
+        def sampled(elapsed_s, total_s):  # noqa: ANN001, ANN202
+            if elapsed_s > 0 and (not elapsed or elapsed_s != elapsed[-1]):
+                elapsed.append(elapsed_s)
+                if len(elapsed) == 60:
+                    buses[0].inject(Fault("truncate", servo_id=3, keep_bytes=9))
+            if progress is not None:
+                progress(elapsed_s, total_s)
 
-    monkeypatch.setattr(record_module, "virtual_serial", corrupting)
+        return real_take(drv, path, config, progress=sampled)
+
+    monkeypatch.setattr(record_module, "record_take", cut_short)
     # its pings are cut short too, which would name it silent at once: not the point here
     monkeypatch.setattr(DynamixelArm, "silent_ids", lambda self: ())
     out = tmp_path / "take.csv"
@@ -128,7 +163,8 @@ def test_record_max_outage_ms_sets_how_soon_a_silent_servo_ends_the_take(tmp_pat
     take = d["take"]
     assert code == 1 and not d["ok"] and take["fault_servo_id"] == 3, take["message"]
     assert f"{in_a_row} samples in a row lost" in take["fault"], take["fault"]
-    assert take["samples"] >= 50 and out.read_text().count("\n") == take["samples"] + 1
+    assert take["samples"] == len(elapsed) == 60
+    assert out.read_text().count("\n") == take["samples"] + 1
     assert main(["record", str(out), "--max-outage-ms", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--max-outage-ms 0.0 must be positive" in err[0]
