@@ -28,7 +28,6 @@ Teach by poses (:mod:`drivers.record._poses`) reads the arm through the same
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -285,7 +284,8 @@ def record_take(
     *,
     stop: Callable[[], bool] | None = None,
     progress: TakeProgress | None = None,
-    clock: Callable[[], float] = time.monotonic,
+    clock: Callable[[], float] | None = None,
+    sleep: Callable[[float], None] | None = None,
 ) -> TakeSummary:
     """Make ``arm`` limp and record its joints to ``path`` until the duration, ``stop()``
     (asked after every sample), a fault or Ctrl-C ends the take.
@@ -302,11 +302,15 @@ def record_take(
         config: rate, duration, retries and flushing (default ``RecordConfig()``).
         stop: asked after every sample; True ends the take (``stopped``).
         progress: called after every sample as ``progress(elapsed_s, total_s)``.
-        clock: the time source, s (default ``time.monotonic``).
+        clock: the time source, s (default the arm's, ``arm.clock``: ``time.monotonic``
+            unless a simulation gave it its own).
+        sleep: sleeps for a number of s (default ``arm.sleep``).
     Returns:
         the take in numbers: samples, rate, jitter, failures, how it ended, where it is.
     """
     cfg = config or RecordConfig()
+    clock = clock or arm.clock
+    sleep = sleep or arm.sleep
     path = Path(path)
     period = 1.0 / cfg.rate_hz
     n_max = (None if cfg.duration_s is None
@@ -319,7 +323,7 @@ def record_take(
     t_last = 0.0
     missed = 0
     stop_reason = "completed"
-    spin, sleep = cfg.spin_s, time.sleep
+    spin = cfg.spin_s
     k = 0
     try:
         go_limp(arm)

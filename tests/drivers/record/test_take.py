@@ -1,6 +1,8 @@
 """drivers.record on the virtual bus: a scripted hand moves the limp servos along a known
 motion and the take must match it (the hand: test_hand.py; reducing takes: test_capture.py;
-teach by poses: test_record_poses.py)."""
+teach by poses: test_record_poses.py). The takes run on a simulated clock (the bus's, the
+hand's, the driver's): what a sample holds and when does not depend on the machine's load;
+the killed recorder is a real process in real time."""
 
 from __future__ import annotations
 
@@ -9,7 +11,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,7 @@ def motion_error(take: Trajectory, summary, hand, motion) -> np.ndarray:
 def test_take_of_a_known_motion_is_complete_and_matches_it(desk6, tmp_path):
     arm, _ = desk6
     motion = sway(arm, period_s=1.5)
-    bus, hand, drv = rig(desk6, motion)
+    bus, hand, drv = rig(desk6, motion, sim_clock=True)
     rate, duration = 200.0, 0.6
     s = record_take(drv, tmp_path / "take.csv", RecordConfig(rate_hz=rate, duration_s=duration))
     assert s.ok and s.stop_reason == "completed" and s.exit_code == 0
@@ -67,7 +68,7 @@ def test_interrupted_take_keeps_every_finished_sample(desk6, tmp_path):
             raise KeyboardInterrupt
         return inner(t)
 
-    bus, hand, drv = rig(desk6, motion)
+    bus, hand, drv = rig(desk6, motion, sim_clock=True)
     s = record_take(drv, tmp_path / "take.csv", RecordConfig(rate_hz=200.0, duration_s=2.0))
     assert s.stop_reason == "interrupted" and s.exit_code == 130 and not s.ok
     take = Trajectory.load_csv(tmp_path / "take.csv")
@@ -80,43 +81,58 @@ def test_interrupted_take_keeps_every_finished_sample(desk6, tmp_path):
 
 
 def test_killed_recorder_leaves_a_readable_take(tmp_path):
-    """A hard crash (SIGKILL, nothing closed) loses at most flush_s of samples."""
+    """A hard crash (SIGKILL, nothing closed) loses at most the samples since the last
+    flush (``flush_s`` of them, 10 at 200 Hz): the file holds whole rows, every sample the
+    recorder had told of but those. The recorder prints each sample's time as it takes it;
+    it is stopped (SIGSTOP) before it is killed, so what it told and what is on disk are of
+    the same moment, however slowly a busy machine ran it."""
     out = tmp_path / "take.csv"
     script = (
-        "import sys, time\n"
         "from inbetween.record import record\n"
         "from inbetween.drivers.record import RecordConfig\n"
         "from inbetween.models import load_arm, load_hardware_map\n"
         "arm, hw = load_arm('omx4'), load_hardware_map('omx4')\n"
-        "print(time.monotonic(), flush=True)\n"
         f"record({str(out)!r}, hw, arm, config=RecordConfig(rate_hz=200, duration_s=20,"
-        " flush_s=0.05))\n"
+        " flush_s=0.05), progress=lambda t, total: print(repr(t), flush=True))\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True,
                             cwd=ROOT)
+    told: list[float] = []   # the time of each sample taken, s, in the take's time
+
+    def tell(line: str) -> None:
+        t = float(line)
+        if t > 0 and (not told or t != told[-1]):   # (a skipped sample repeats the last)
+            told.append(t)
+
     try:
-        t_start = float(proc.stdout.readline())
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline:
-            if out.exists() and out.read_text().count("\n") > 60:
+        for line in proc.stdout:
+            tell(line)
+            if len(told) >= 65:   # some flushes in, and a part of the next interval
                 break
-            time.sleep(0.02)
-        time.sleep(0.1)
-        t_kill = time.monotonic()
+        os.kill(proc.pid, signal.SIGSTOP)
+        os.waitpid(proc.pid, os.WUNTRACED)   # stopped: the file is as the kill finds it
+        take = Trajectory.load_csv(out)       # readable: whole rows only
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(10)
+        for line in proc.stdout.read().splitlines():   # what it told before it stopped
+            tell(line)
     finally:
         if proc.poll() is None:
             proc.kill()
-    take = Trajectory.load_csv(out)  # readable: whole rows only
+            proc.wait(10)
     assert take.joint_names == load_arm("omx4").joint_names
-    lost_s = (t_kill - t_start) - take.t[-1]
-    assert 0 <= lost_s < 0.05 + 0.15  # the flush interval, and the set-up before t0
+    on_disk = take.t.shape[0]
+    flush_every = 10   # rows: 0.05 s at 200 Hz
+    # a flush every 10 rows: all of them but the last, unflushed ones; none it had not taken
+    # (the last row may be one it wrote and had not yet told)
+    assert len(told) - flush_every < on_disk <= len(told) + 1
+    assert on_disk % flush_every == 0
+    np.testing.assert_allclose(take.t, told[:on_disk], atol=1e-6)
 
 
 def test_read_failures_are_retried_within_the_sample(desk6, tmp_path):
     arm, _ = desk6
-    bus, hand, drv = rig(desk6, sway(arm))
+    bus, hand, drv = rig(desk6, sway(arm), sim_clock=True)
     samples = []
 
     def stop():  # ten samples into the take, two of servo 3's replies get lost
@@ -133,7 +149,7 @@ def test_read_failures_are_retried_within_the_sample(desk6, tmp_path):
 
 def test_vanishing_servo_stops_the_take_and_keeps_the_data(desk6, tmp_path):
     arm, _ = desk6
-    bus, hand, drv = rig(desk6, sway(arm))
+    bus, hand, drv = rig(desk6, sway(arm), sim_clock=True)
     samples = []
 
     def stop():  # noqa: ANN202  (40 samples in: after the setup, however long it took)
@@ -149,8 +165,11 @@ def test_vanishing_servo_stops_the_take_and_keeps_the_data(desk6, tmp_path):
     assert "servo ID 5 (joint wrist_pitch) stopped answering" in s.message
     assert "\n" not in s.message and "kept" in s.message
     take = Trajectory.load_csv(tmp_path / "take.csv")
-    # every sample before the servo went silent is kept, and none after
-    assert take.t.shape[0] == s.samples == 40 and 0.19 < take.t[-1] < 0.5
+    # every sample before the servo went silent is kept, and none after: the 40th is at
+    # least 39 periods in; a busy machine's stalls move it on only by deadlines counted as
+    # missed (and a read started up to two periods late before any is counted)
+    assert take.t.shape[0] == s.samples == 40
+    assert 39 / 200.0 <= take.t[-1] < (41 + s.missed_deadlines) / 200.0
 
 
 def test_rare_failures_over_a_take_never_add_up_to_its_end(desk6, tmp_path):
@@ -158,7 +177,7 @@ def test_rare_failures_over_a_take_never_add_up_to_its_end(desk6, tmp_path):
     far more than the old whole-take count of 50 over a long take) cost samples, never the
     take; the summary says how many per joint and the longest outage."""
     arm, _ = desk6
-    bus, hand, drv = rig(desk6, sway(arm))
+    bus, hand, drv = rig(desk6, sway(arm), sim_clock=True)
     bus.inject(Fault("late", probability=0.03, delay_s=0.03))
     s = record_take(drv, tmp_path / "take.csv",
                     RecordConfig(rate_hz=100.0, duration_s=2.0, retries=0))
@@ -174,7 +193,7 @@ def test_a_servo_whose_readings_keep_failing_ends_the_take_within_the_outage(des
     row lost at 100 Hz (within a 100 ms outage allowed) end the take, naming it; the
     samples stay."""
     arm, _ = desk6
-    bus, hand, drv = rig(desk6, sway(arm))
+    bus, hand, drv = rig(desk6, sway(arm), sim_clock=True)
     drv.silent_ids = lambda: ()   # its pings (truncated too here) would name it at once
     samples = []
 
