@@ -251,8 +251,10 @@ REPLY_FAULTS = {
 def test_no_wrong_value_is_taken_at_prepare_or_in_the_cycle(name, fast):
     """Prepare and 200 cycles with 5 % of the replies of every servo late, duplicated,
     truncated or foreign: every limit, the present pose, every goal written and every
-    reading reported agree with the emulator's truth."""
-    from stream_rig import BAUD_1M, assert_goals_safe, check_readings
+    reading reported agree with the emulator's truth. On a simulated clock (the bus's and
+    the driver's), so that which replies are hit and when they arrive is the seed's doing,
+    not the machine's speed: the faults are met in every run."""
+    from stream_rig import BAUD_1M, SimClock, SimSerial, assert_goals_safe, check_readings
 
     from inbetween.drivers.virtual import Fault, VirtualServo
     from inbetween.models import load_arm, load_hardware_map
@@ -269,7 +271,8 @@ def test_no_wrong_value_is_taken_at_prepare_or_in_the_cycle(name, fast):
         servos.append(v)
     rig = make_rig(start, servos=servos, prepare=False, seed=1,
                    config=DriverConfig(fast_sync_read=fast, watchdog_s=0),
-                   faults=[Fault(probability=0.05, **REPLY_FAULTS[name])])
+                   faults=[Fault(probability=0.05, **REPLY_FAULTS[name])],
+                   clock=SimClock(), serial=SimSerial)
     readings = check_readings(rig)
     rest = {i: rig.bus.servo(i).get("Present Position") for i in rig.arm.ids}
     rig.arm.prepare()
@@ -284,7 +287,8 @@ def test_no_wrong_value_is_taken_at_prepare_or_in_the_cycle(name, fast):
         rig.arm.read_state()
     assert readings.wrong() == []
     assert readings.accepted() > 0.6 * 6 * len(readings.reads)
-    assert sum(len(fb.missing_ids) for fb, _ in readings.reads) > 0   # the faults were met
+    assert rig.bus._uses[0] > 0                                         # the faults were met
+    assert sum(len(fb.missing_ids) for fb, _ in readings.reads) > 0   # and cost readings
     assert rig.arm.ph.mismatches > 0 or name == "truncate"
     # Every goal on the wire: prepare's is where the servos rest, then each one commanded.
     writes = rig.ser.sync_writes()
