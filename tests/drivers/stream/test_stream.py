@@ -42,8 +42,9 @@ def _decoded(rig, writes):  # noqa: ANN001, ANN202
 
 
 def test_wire_carries_the_planned_positions_at_the_planned_times(tmp_path):
+    """On a simulated clock: the schedule is the stream's doing, not the machine's load."""
     traj = _wave()
-    rig = make_rig(traj.q[0])
+    rig = _sim_rig(start_rad=traj.q[0])
     rig.ser.sent.clear()
     log_path = tmp_path / "log.csv"
     summary = stream(rig.arm, traj, StreamConfig(rate_hz=RATE, log_path=log_path))
@@ -60,10 +61,10 @@ def test_wire_carries_the_planned_positions_at_the_planned_times(tmp_path):
     # ...and the sample time is the send time: the wire timestamps follow t_send_s.
     rel = t_wire - t_wire[0]
     assert np.max(np.abs(rel - (log["t_send_s"] - log["t_send_s"][0]))) < 2e-3
-    # The packets are spaced on the absolute schedule: median lateness well under a period.
+    # The packets are on the absolute schedule: every one sent within 0.1 ms of its time.
     late = log["t_send_s"] - log["t_planned_s"]
-    assert np.median(late) < 0.5e-3 and summary.missed_deadlines <= 2
-    assert summary.cycles >= 0.9 * traj.duration * RATE
+    assert np.all((late >= 0) & (late < 1e-4)) and summary.missed_deadlines == 0
+    assert summary.cycles == round(traj.duration * RATE) + 1
     np.testing.assert_allclose(q_wire[-1], traj.q[-1], atol=TICK)
 
 
@@ -379,13 +380,11 @@ def test_a_responder_that_answers_in_1_to_5_ms_streams_at_100_hz_without_a_retry
     miss most of these replies)."""
     from inbetween.drivers.virtual import Fault
 
-    # No watchdog: a busy machine's scheduler may hold this process back for 100 ms (not
-    # the point here); the replies wait in the port meanwhile.
-    rig = make_rig(faults=[Fault("latency", delay_s=0.001, delay_max_s=0.005)], seed=2,
-                   config=DriverConfig(watchdog_s=0))
+    # On a simulated clock: the replies' lateness is the fault's, not the machine's load.
+    rig = _sim_rig(faults=[Fault("latency", delay_s=0.001, delay_max_s=0.005)], seed=2)
     rt = rig.arm.round_trip
     assert 4.0 < rt.rtt_p99_ms and rt.allowance_ms > 2 * 4.0
-    summary = stream(rig.arm, _wave(1.5), StreamConfig(rate_hz=100.0))
+    summary = stream(rig.arm, _wave(1.5), StreamConfig(rate_hz=100.0, spin_s=0.0))
     assert summary.ok and summary.read_failures == 0, summary.message
     assert not [n for n in summary.notes if "retried" in n]
 
