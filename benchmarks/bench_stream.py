@@ -9,10 +9,14 @@ Side by side in one run:
 * our :class:`~drivers.dynamixel.DynamixelArm` cycle (``write_goals`` + ``read_state``:
   radians → ticks, clamping, error bytes kept) free-running on the same bus;
 * our :func:`~drivers.stream.stream` scheduled at 90 % and 100 % of the wire limit;
-* jitter (send time − deadline) of :func:`~drivers.stream.stream` at 100 Hz and 200 Hz.
+* jitter (send time − deadline) of :func:`~drivers.stream.stream` at 100 Hz and 200 Hz;
+* the demo's stream in real time: :func:`inbetween.play.play` with ``sim=True`` (``play
+  --sim``: the bus with wire timing, its servos driven by the MuJoCo arm) at 100 Hz, the
+  rate achieved and the deadlines missed (the demo's test runs it on a simulated clock).
 
 Run: ``python benchmarks/bench_stream.py [--quick]``. Goals: ≥ 90 % of the wire limit,
-≤ 1.2× the bare SDK's per-cycle time, p99 jitter ≤ 1 ms.
+≤ 1.2× the bare SDK's per-cycle time, p99 jitter ≤ 1 ms; the demo's stream > 95 Hz with at
+most 1 % of its deadlines missed (on a quiet machine).
 """
 
 from __future__ import annotations
@@ -28,8 +32,10 @@ from inbetween.drivers.stream import StreamConfig, stream
 from inbetween.drivers.virtual import virtual_serial
 from inbetween.models import load_arm, load_hardware_map
 from inbetween.planner.trajectory import Trajectory
+from inbetween.play import play
 
 BAUD = 1_000_000
+PLAY_SIM = "play --sim 100 Hz (the demo's stream)"
 
 
 def _wire_limit_hz(n: int, data_len: int = 4) -> float:
@@ -85,6 +91,17 @@ def _traj(arm: object, seconds: float) -> Trajectory:
     return Trajectory.from_positions(t, q, arm.joint_names)
 
 
+def _play_sim_row(seconds: float) -> dict:
+    """The demo's stream: ``play(..., sim=True)`` at 100 Hz in real time, in numbers."""
+    hw, arm = load_hardware_map("desk6"), load_arm("desk6")
+    s = play(_traj(arm, seconds), hw, arm, sim=True,
+             stream_config=StreamConfig(rate_hz=100.0)).summary
+    return {"what": PLAY_SIM, "rate_hz": s.achieved_rate_hz, "target_hz": 100.0,
+            "cycles": s.cycles, "jitter_p50_ms": s.jitter_p50_ms,
+            "jitter_p99_ms": s.jitter_p99_ms, "jitter_max_ms": s.jitter_max_ms,
+            "missed": s.missed_deadlines, "read_failures": s.read_failures, "ok": s.ok}
+
+
 def main(quick: bool = False) -> list[dict]:
     cycles = 300 if quick else 2000
     seconds = 1.0 if quick else 4.0
@@ -126,6 +143,8 @@ def main(quick: bool = False) -> list[dict]:
                      "jitter_p50_ms": s.jitter_p50_ms, "jitter_p99_ms": s.jitter_p99_ms,
                      "jitter_max_ms": s.jitter_max_ms, "missed": s.missed_deadlines,
                      "read_failures": s.read_failures, "ok": s.ok})
+
+    rows.append(_play_sim_row(seconds))
 
     print(f"{'what':<42} {'rate Hz':>8} {'cycle ms':>8} {'of wire':>7} {'us/bare':>7} "
           f"{'p50 ms':>7} {'p99 ms':>7} {'max ms':>7} {'missed':>6} {'host ms':>7} {'proj.':>6}")

@@ -128,6 +128,15 @@ def _stream(rows: list[dict], _: ModuleType) -> list[Headline]:
                  f"{ours['vs_bare_time']:.2f}× bare", f"≤ {g_bare:g}×",
                  ours["vs_bare_time"] <= g_bare),
     ]
+    demo = next((r for w, r in by.items() if w.startswith("play --sim")), None)
+    if demo is not None:   # the demo's stream: what its test once bounded in real time
+        deadlines = demo["cycles"] + demo["missed"]
+        met = demo["ok"] and demo["rate_hz"] > 95.0 and demo["missed"] <= 0.01 * deadlines
+        out.append(Headline("stream", f"{demo['what']}: rate achieved",
+                            f"{demo['rate_hz']:.1f} Hz, {demo['missed']} of {deadlines} "
+                            "deadlines missed", "100 Hz (scheduled)",
+                            f"share {demo['rate_hz'] / demo['target_hz']:.1%}",
+                            "> 95 Hz, ≤ 1 % missed", met))
     for r in rows:
         if r.get("jitter_p99_ms") is not None:
             out.append(Headline("stream", f"{r['what']}: p99 jitter (send − deadline)",
