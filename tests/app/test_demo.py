@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 
 import av
@@ -12,6 +13,7 @@ from stream_rig import SimClock, on_sim_clock
 import inbetween.play as play_module
 from inbetween.cli import main
 from inbetween.demo import DEMO_CLIPS, demo
+from inbetween.drivers.sim import VIDEO_SIZE_PX
 from inbetween.drivers.virtual import virtual_serial
 from inbetween.planner.trajectory import Trajectory
 
@@ -20,10 +22,12 @@ def test_the_demo_plans_validates_streams_and_writes_its_folder(tmp_path, monkey
     """The whole demo, its stream on a simulated clock (the bus's, the driver's and the
     stream's: every deadline is met however busy the machine, and no time is spent waiting
     for the 12.5 s of the clips). The demo's stream in real time: benchmarks/bench_stream.py
-    (``play --sim`` at 100 Hz)."""
+    (``play --sim`` at 100 Hz). The video at 160x120 (a sixteenth of the default's pixels to
+    render; the default 640x480's size against its 1 MB goal: benchmarks/bench_video.py)."""
     clock = SimClock()
     monkeypatch.setattr(play_module, "virtual_serial", on_sim_clock(clock, virtual_serial))
-    result = demo(tmp_path, progress=False, clock=clock, sleep=clock.sleep)
+    result = demo(tmp_path, progress=False, clock=clock, sleep=clock.sleep,
+                  video_size_px=(160, 120))
     assert result.ok, (tmp_path / "summary.txt").read_text()
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["ok"] is True
@@ -45,17 +49,18 @@ def test_the_demo_plans_validates_streams_and_writes_its_folder(tmp_path, monkey
     assert np.isclose(traj.duration, stream["clip_duration_s"])
     for name in ("curves.png", "validation.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
-    # The video: H.264 at 640x480, 25 fps, a frame every 1/25 s of the run (the clips and the
-    # half second the simulation settles after them), and under 1 MB for its 12.5 s.
+    # The video: H.264 at the size asked, 25 fps, a frame every 1/25 s of the run (the clips
+    # and the half second the simulation settles after them); by default 640x480.
+    assert VIDEO_SIZE_PX == (640, 480)
+    assert inspect.signature(demo).parameters["video_size_px"].default == VIDEO_SIZE_PX
     video = tmp_path / "motion.mp4"
     assert result.files["video"] == video and not (tmp_path / "motion.gif").exists()
     with av.open(str(video)) as container:
         stream = container.streams.video[0]
         assert stream.codec_context.name == "h264"
-        assert (stream.width, stream.height, stream.average_rate) == (640, 480, 25)
+        assert (stream.width, stream.height, stream.average_rate) == (160, 120, 25)
         frames = sum(1 for _ in container.decode(stream))
     assert frames == int(np.floor(report["duration_s"] * 25 + 1e-9)) + 1
-    assert video.stat().st_size <= 1_000_000
     summary = (tmp_path / "summary.txt").read_text()
     assert summary.startswith("inbetween demo: ok") and "--port /dev/ttyUSB0" in summary
 
