@@ -45,13 +45,15 @@ def test_more_than_the_share_of_the_window_stops_even_when_spread_out():
 
 
 def test_a_long_run_with_rare_failures_never_stops():
-    """A 30-minute show at 100 Hz: 180,000 cycles, each servo failing 2 % of its readings
-    at random: no stop, though the run's total is far above any whole-run count."""
+    """A 5-minute show at 100 Hz: 30,000 cycles (300 of the windows), each servo failing 2 %
+    of its readings at random: no stop, though the run's total (some 600 a servo) is far
+    above any whole-run count; nothing in the budget grows with the run, so a longer one
+    ends the same way (the 30-minute stream: benchmarks/bench_long_run.py)."""
     rng = np.random.default_rng(13)
     b = FailureBudget(6, max_consecutive=9, window=100, max_share=0.2)
-    failed = rng.random((180_000, 6)) < 0.02
+    failed = rng.random((30_000, 6)) < 0.02
     assert all(b.cycle(f, k * 0.01) is None for k, f in enumerate(failed))
-    assert b.failures.tolist() == failed.sum(axis=0).tolist() and b.failures.min() > 3000
+    assert b.failures.tolist() == failed.sum(axis=0).tolist() and b.failures.min() > 500
     assert 0.02 < b.peak_share.max() < 0.2
 
 
