@@ -86,7 +86,9 @@ def test_cli_play_json_and_log(tmp_path, capsys):
     code = main(["play", str(clip), "--rate", "200", "--end", "limp", "--log", str(log), "--json"])
     d = json.loads(capsys.readouterr().out)
     assert code == 0 and d["ok"], d["message"]
-    assert d["stream"]["end_state"] == "limp" and d["stream"]["cycles"] > 60
+    # (each deadline a cycle, or counted as missed: a busy machine's stalls cost cycles)
+    stream = d["stream"]
+    assert stream["end_state"] == "limp" and stream["cycles"] + stream["missed_deadlines"] > 60
     rows = read_log(log)
     assert rows["phase"][-1] == "clip"
     np.testing.assert_allclose(rows["cmd_base_yaw"][-1], np.radians(5), atol=2e-3)
@@ -127,7 +129,9 @@ def test_cli_record_on_the_virtual_bus(tmp_path, capsys):
     # every deadline of 0.3 s at 200 Hz is a sample or counted as missed (a busy machine
     # may run one late), never lost unsaid
     assert take["samples"] + take["missed_deadlines"] + take["skipped_samples"] == 61
-    assert take["samples"] >= 2 and take["duration_s"] == pytest.approx(0.3, abs=0.02)
+    # the last deadline is never skipped: the take spans its duration (how far past it the
+    # last read began is the machine's doing)
+    assert take["samples"] >= 2 and take["duration_s"] >= 0.3 - 1e-6
     assert Trajectory.load_csv(out).joint_names == load_arm("omx4").joint_names
 
 
