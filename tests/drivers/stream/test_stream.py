@@ -6,13 +6,12 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from stream_rig import make_rig
+from stream_rig import SimClock, SimSerial, make_rig
 
 from inbetween.drivers.dynamixel import DriverConfig, rad_from_ticks
 from inbetween.drivers.stream import StreamConfig, read_log, sleep_until, stream
@@ -22,6 +21,12 @@ from inbetween.planner.trajectory import Trajectory
 RATE = 200.0
 TICK = 2 * math.pi / 4096
 NAMES = ("base_yaw", "shoulder_pitch", "elbow_pitch", "wrist_roll", "wrist_pitch", "tool_roll")
+
+
+def _on_sim(*args, **kw):  # noqa: ANN002, ANN003, ANN202
+    """``make_rig`` on a simulated clock (the bus's, the driver's, the stream's): what goes on
+    the wire when is the stream's doing, not a busy machine's."""
+    return make_rig(*args, clock=SimClock(), serial=SimSerial, **kw)
 
 
 def _wave(duration_s: float = 0.4, amplitude: float = 0.3, offset: np.ndarray | None = None,
@@ -71,7 +76,7 @@ def test_wire_carries_the_planned_positions_at_the_planned_times(tmp_path):
 def test_soft_start_never_jumps_and_reaches_the_first_pose(tmp_path):
     start = np.array([0.6, -0.5, 0.8, -0.7, 0.5, -0.6])
     traj = _wave(0.2, amplitude=0.02)
-    rig = make_rig(start)
+    rig = _on_sim(start)
     rig.ser.sent.clear()
     cfg = StreamConfig(rate_hz=RATE, soft_start_speed_fraction=0.8, log_path=tmp_path / "l.csv")
     summary = stream(rig.arm, traj, cfg)
@@ -92,7 +97,7 @@ def test_soft_start_never_jumps_and_reaches_the_first_pose(tmp_path):
 
 @pytest.mark.parametrize("end", ["hold", "limp", "home"])
 def test_stream_leaves_the_configured_end_state(end):
-    rig = make_rig(config=DriverConfig(home_speed_fraction=1.0, home_rate_hz=RATE))
+    rig = _on_sim(config=DriverConfig(home_speed_fraction=1.0, home_rate_hz=RATE))
     summary = stream(rig.arm, _wave(0.15, 0.2), StreamConfig(rate_hz=RATE, end_state=end))
     assert summary.ok and summary.end_state == end
     torque = [rig.bus.servo(i).get("Torque Enable") for i in rig.arm.ids]
@@ -116,7 +121,7 @@ FAULTS = [
 
 @pytest.mark.parametrize(("kind", "kw", "fault_kind", "text"), FAULTS, ids=[f[0] for f in FAULTS])
 def test_every_bus_fault_stops_safely_naming_the_servo(tmp_path, kind, kw, fault_kind, text):
-    rig = make_rig(config=DriverConfig(end_state="limp"))
+    rig = _on_sim(config=DriverConfig(end_state="limp"))
     rig.fault_soon(kind, 3, after=40, **kw)
     summary = stream(rig.arm, _wave(1.0), StreamConfig(rate_hz=RATE, log_path=tmp_path / "l.csv"))
     assert not summary.ok and summary.stop_reason == "fault" and summary.exit_code == 1
@@ -132,13 +137,13 @@ def test_every_bus_fault_stops_safely_naming_the_servo(tmp_path, kind, kw, fault
 
 @pytest.mark.parametrize("end", ["limp", "hold"])
 def test_a_stalled_host_trips_every_watchdog_and_the_stop_names_every_servo(tmp_path, end):
-    rig = make_rig(config=DriverConfig(end_state=end, watchdog_s=0.1))
+    rig = _on_sim(config=DriverConfig(end_state=end, watchdog_s=0.1))
     stalled: list[int] = []
 
     def progress(phase, elapsed, total):  # noqa: ANN001, ANN202
         if elapsed > 0.1 and not stalled:
             stalled.append(len(rig.ser.sync_writes()))
-            time.sleep(0.3)  # no instruction for 300 ms: every servo's 100 ms watchdog trips
+            rig.bus.clock.sleep(0.3)  # no instruction for 300 ms: every 100 ms watchdog trips
 
     log_path = tmp_path / "l.csv"
     summary = stream(rig.arm, _wave(1.0), StreamConfig(rate_hz=RATE, error_poll_s=0.1,
@@ -164,7 +169,7 @@ def test_a_stalled_host_trips_every_watchdog_and_the_stop_names_every_servo(tmp_
 
 
 def test_a_normal_stream_with_the_watchdog_armed_polls_it_and_never_trips():
-    rig = make_rig(config=DriverConfig(watchdog_s=0.1))
+    rig = _on_sim(config=DriverConfig(watchdog_s=0.1))
     rig.ser.sent.clear()
     summary = stream(rig.arm, _wave(0.4), StreamConfig(rate_hz=RATE, error_poll_s=0.1))
     assert summary.ok and summary.exit_code == 0 and not summary.faults
@@ -176,7 +181,7 @@ def test_a_normal_stream_with_the_watchdog_armed_polls_it_and_never_trips():
 
 
 def test_a_transient_fault_is_retried_and_the_stream_completes():
-    rig = make_rig()
+    rig = _on_sim()
     rig.fault_soon("drop", 2, after=30, count=2)
     summary = stream(rig.arm, _wave(0.3), StreamConfig(rate_hz=RATE))
     assert summary.ok and summary.read_failures == 2
@@ -185,7 +190,7 @@ def test_a_transient_fault_is_retried_and_the_stream_completes():
 
 def test_clamps_are_counted_logged_and_never_exceeded(tmp_path):
     traj = _wave(0.3, amplitude=0.5, offset=np.array([0, 1.6, 0, 0, 0, 0]))
-    rig = make_rig(traj.q[0].clip(rig_lower := -1.75, 1.75))
+    rig = _on_sim(traj.q[0].clip(rig_lower := -1.75, 1.75))
     summary = stream(rig.arm, traj, StreamConfig(rate_hz=RATE, log_path=tmp_path / "l.csv"))
     assert rig_lower < 0 and summary.ok
     assert summary.clamps["shoulder_pitch"] > 0
@@ -200,7 +205,7 @@ def test_clamps_are_counted_logged_and_never_exceeded(tmp_path):
 
 
 def test_interrupted_run_leaves_a_complete_log_and_the_end_state(tmp_path):
-    rig = make_rig(config=DriverConfig(end_state="limp"))
+    rig = _on_sim(config=DriverConfig(end_state="limp"))
     calls = []
 
     def progress(phase, elapsed, total):  # noqa: ANN001, ANN202
@@ -222,7 +227,7 @@ def test_interrupted_run_leaves_a_complete_log_and_the_end_state(tmp_path):
 
 
 def test_feedback_every_k_cycles_and_summary_json(tmp_path):
-    rig = make_rig()
+    rig = _on_sim()
     summary = stream(rig.arm, _wave(0.2), StreamConfig(rate_hz=RATE, feedback_every=4,
                                                        log_path=tmp_path / "l.csv"))
     log = read_log(tmp_path / "l.csv")
@@ -265,9 +270,7 @@ def test_sleep_until_sleeps_short_of_the_deadline_then_spins_to_it():
 # -- budgets that fit long runs, deadlines that fit the port, replies matched ---------------
 
 def _sim_rig(seed: int = 3, **kw):  # noqa: ANN003, ANN202
-    from stream_rig import SimClock, SimSerial
-
-    return make_rig(clock=SimClock(), serial=SimSerial, seed=seed, **kw)
+    return _on_sim(seed=seed, **kw)
 
 
 def _long_wave(seconds: float) -> Trajectory:
@@ -428,7 +431,7 @@ def test_no_wrong_goal_or_reading_under_replies_of_other_requests(tmp_path, name
     from inbetween.drivers.virtual import Fault
 
     start = np.array([0.4, -0.3, 0.2, -0.5, 0.3, -0.2])
-    rig = make_rig(start, prepare=False, seed=1, config=DriverConfig(watchdog_s=0),
+    rig = _on_sim(start, prepare=False, seed=1, config=DriverConfig(watchdog_s=0),
                    faults=[Fault(probability=0.03, **STREAM_FAULTS[name])])
     rest = {i: rig.bus.servo(i).get("Present Position") for i in rig.arm.ids}
     readings = check_readings(rig)
@@ -451,13 +454,13 @@ def test_no_wrong_goal_or_reading_under_replies_of_other_requests(tmp_path, name
 def test_an_alert_bit_with_a_clean_status_is_a_bad_reply_within_the_budget():
     from inbetween.drivers.virtual import Fault
 
-    rig = make_rig()
+    rig = _on_sim()
     rig.fault_soon("alert", 3, after=30, count=3)
     summary = stream(rig.arm, _wave(0.4), StreamConfig(rate_hz=RATE))
     # (an Alert bit on a write's status costs nothing: a write only looks at the error number)
     assert summary.ok and 1 <= summary.failures_by_joint["elbow_pitch"] <= 3, summary.message
     assert sum(summary.failures_by_joint.values()) == summary.failures_by_joint["elbow_pitch"]
-    rig = make_rig()
+    rig = _on_sim()
     rig.bus.inject(Fault("alert", servo_id=3, after_packets=rig.bus.packets_seen + 30))
     summary = stream(rig.arm, _wave(1.0), StreamConfig(rate_hz=RATE))
     fault = summary.faults[0]
@@ -466,7 +469,7 @@ def test_an_alert_bit_with_a_clean_status_is_a_bad_reply_within_the_budget():
 
 
 def test_one_tripped_watchdog_names_that_servo_only():
-    rig = make_rig(config=DriverConfig(watchdog_s=0.1))
+    rig = _on_sim(config=DriverConfig(watchdog_s=0.1))
     calls = []
 
     def progress(phase, elapsed, total):  # noqa: ANN001, ANN202
