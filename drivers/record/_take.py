@@ -2,7 +2,7 @@
 
 **A take** (:func:`record_take`): the arm goes limp (torque off) so a hand can move it;
 the present positions of every servo are read in one Sync Read per sample at a steady rate
-(absolute deadlines on ``time.monotonic``, as in :mod:`drivers.stream`: a late sample does
+(absolute deadlines on the arm's clock, as in :mod:`drivers.stream`: a late sample does
 not shift the ones after it), converted to radians through the hardware map, and each
 sample goes to disk as it arrives: a CSV ``t,<joint names…>`` in seconds and radians, the
 format of ``inbetween plan``'s output, so ``planner.Trajectory.load_csv`` reads a take.
@@ -109,9 +109,10 @@ class TakeSummary:
 
     ``stop_reason``: ``completed`` (the duration ran out), ``stopped`` (``stop()`` said so),
     ``interrupted`` (Ctrl-C) or ``fault`` (``fault`` says what; ``fault_servo_id`` names the
-    servo when one can be named). ``t0_s``: ``time.monotonic()`` of the first deadline
-    (time 0 of the file). ``jitter_*_ms``: read time minus deadline. ``skipped_samples``:
-    samples lost to failed reads while every servo still answered (the take goes on).
+    servo when one can be named). ``t0_s``: the clock's time (``time.monotonic()`` unless
+    a simulation gave the arm its own) of the first deadline (time 0 of the file).
+    ``jitter_*_ms``: read time minus deadline. ``skipped_samples``: samples lost to failed
+    reads while every servo still answered (the take goes on).
 
     Attributes:
         ok: the take ended as asked (``completed`` or ``stopped``).
