@@ -2,7 +2,7 @@
 
 **A take** (:func:`record_take`): the arm goes limp (torque off) so a hand can move it;
 the present positions of every servo are read in one Sync Read per sample at a steady rate
-(absolute deadlines on ``time.monotonic``, as in :mod:`drivers.stream`: a late sample does
+(absolute deadlines on the arm's clock, as in :mod:`drivers.stream`: a late sample does
 not shift the ones after it), converted to radians through the hardware map, and each
 sample goes to disk as it arrives: a CSV ``t,<joint names…>`` in seconds and radians, the
 format of ``inbetween plan``'s output, so ``planner.Trajectory.load_csv`` reads a take.
@@ -28,7 +28,6 @@ Teach by poses (:mod:`drivers.record._poses`) reads the arm through the same
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -110,9 +109,10 @@ class TakeSummary:
 
     ``stop_reason``: ``completed`` (the duration ran out), ``stopped`` (``stop()`` said so),
     ``interrupted`` (Ctrl-C) or ``fault`` (``fault`` says what; ``fault_servo_id`` names the
-    servo when one can be named). ``t0_s``: ``time.monotonic()`` of the first deadline
-    (time 0 of the file). ``jitter_*_ms``: read time minus deadline. ``skipped_samples``:
-    samples lost to failed reads while every servo still answered (the take goes on).
+    servo when one can be named). ``t0_s``: the clock's time (``time.monotonic()`` unless
+    a simulation gave the arm its own) of the first deadline (time 0 of the file).
+    ``jitter_*_ms``: read time minus deadline. ``skipped_samples``: samples lost to failed
+    reads while every servo still answered (the take goes on).
 
     Attributes:
         ok: the take ended as asked (``completed`` or ``stopped``).
@@ -285,7 +285,8 @@ def record_take(
     *,
     stop: Callable[[], bool] | None = None,
     progress: TakeProgress | None = None,
-    clock: Callable[[], float] = time.monotonic,
+    clock: Callable[[], float] | None = None,
+    sleep: Callable[[float], None] | None = None,
 ) -> TakeSummary:
     """Make ``arm`` limp and record its joints to ``path`` until the duration, ``stop()``
     (asked after every sample), a fault or Ctrl-C ends the take.
@@ -302,11 +303,15 @@ def record_take(
         config: rate, duration, retries and flushing (default ``RecordConfig()``).
         stop: asked after every sample; True ends the take (``stopped``).
         progress: called after every sample as ``progress(elapsed_s, total_s)``.
-        clock: the time source, s (default ``time.monotonic``).
+        clock: the time source, s (default the arm's, ``arm.clock``: ``time.monotonic``
+            unless a simulation gave it its own).
+        sleep: sleeps for a number of s (default ``arm.sleep``).
     Returns:
         the take in numbers: samples, rate, jitter, failures, how it ended, where it is.
     """
     cfg = config or RecordConfig()
+    clock = clock or arm.clock
+    sleep = sleep or arm.sleep
     path = Path(path)
     period = 1.0 / cfg.rate_hz
     n_max = (None if cfg.duration_s is None
@@ -319,7 +324,7 @@ def record_take(
     t_last = 0.0
     missed = 0
     stop_reason = "completed"
-    spin, sleep = cfg.spin_s, time.sleep
+    spin = cfg.spin_s
     k = 0
     try:
         go_limp(arm)

@@ -6,13 +6,12 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from stream_rig import make_rig
+from stream_rig import SimClock, SimSerial, make_rig
 
 from inbetween.drivers.dynamixel import DriverConfig, rad_from_ticks
 from inbetween.drivers.stream import StreamConfig, read_log, sleep_until, stream
@@ -22,6 +21,12 @@ from inbetween.planner.trajectory import Trajectory
 RATE = 200.0
 TICK = 2 * math.pi / 4096
 NAMES = ("base_yaw", "shoulder_pitch", "elbow_pitch", "wrist_roll", "wrist_pitch", "tool_roll")
+
+
+def _on_sim(*args, **kw):  # noqa: ANN002, ANN003, ANN202
+    """``make_rig`` on a simulated clock (the bus's, the driver's, the stream's): what goes on
+    the wire when is the stream's doing, not a busy machine's."""
+    return make_rig(*args, clock=SimClock(), serial=SimSerial, **kw)
 
 
 def _wave(duration_s: float = 0.4, amplitude: float = 0.3, offset: np.ndarray | None = None,
@@ -42,8 +47,9 @@ def _decoded(rig, writes):  # noqa: ANN001, ANN202
 
 
 def test_wire_carries_the_planned_positions_at_the_planned_times(tmp_path):
+    """On a simulated clock: the schedule is the stream's doing, not the machine's load."""
     traj = _wave()
-    rig = make_rig(traj.q[0])
+    rig = _sim_rig(start_rad=traj.q[0])
     rig.ser.sent.clear()
     log_path = tmp_path / "log.csv"
     summary = stream(rig.arm, traj, StreamConfig(rate_hz=RATE, log_path=log_path))
@@ -60,17 +66,17 @@ def test_wire_carries_the_planned_positions_at_the_planned_times(tmp_path):
     # ...and the sample time is the send time: the wire timestamps follow t_send_s.
     rel = t_wire - t_wire[0]
     assert np.max(np.abs(rel - (log["t_send_s"] - log["t_send_s"][0]))) < 2e-3
-    # The packets are spaced on the absolute schedule: median lateness well under a period.
+    # The packets are on the absolute schedule: every one sent within 0.1 ms of its time.
     late = log["t_send_s"] - log["t_planned_s"]
-    assert np.median(late) < 0.5e-3 and summary.missed_deadlines <= 2
-    assert summary.cycles >= 0.9 * traj.duration * RATE
+    assert np.all((late >= 0) & (late < 1e-4)) and summary.missed_deadlines == 0
+    assert summary.cycles == round(traj.duration * RATE) + 1
     np.testing.assert_allclose(q_wire[-1], traj.q[-1], atol=TICK)
 
 
 def test_soft_start_never_jumps_and_reaches_the_first_pose(tmp_path):
     start = np.array([0.6, -0.5, 0.8, -0.7, 0.5, -0.6])
     traj = _wave(0.2, amplitude=0.02)
-    rig = make_rig(start)
+    rig = _on_sim(start)
     rig.ser.sent.clear()
     cfg = StreamConfig(rate_hz=RATE, soft_start_speed_fraction=0.8, log_path=tmp_path / "l.csv")
     summary = stream(rig.arm, traj, cfg)
@@ -91,7 +97,7 @@ def test_soft_start_never_jumps_and_reaches_the_first_pose(tmp_path):
 
 @pytest.mark.parametrize("end", ["hold", "limp", "home"])
 def test_stream_leaves_the_configured_end_state(end):
-    rig = make_rig(config=DriverConfig(home_speed_fraction=1.0, home_rate_hz=RATE))
+    rig = _on_sim(config=DriverConfig(home_speed_fraction=1.0, home_rate_hz=RATE))
     summary = stream(rig.arm, _wave(0.15, 0.2), StreamConfig(rate_hz=RATE, end_state=end))
     assert summary.ok and summary.end_state == end
     torque = [rig.bus.servo(i).get("Torque Enable") for i in rig.arm.ids]
@@ -115,7 +121,7 @@ FAULTS = [
 
 @pytest.mark.parametrize(("kind", "kw", "fault_kind", "text"), FAULTS, ids=[f[0] for f in FAULTS])
 def test_every_bus_fault_stops_safely_naming_the_servo(tmp_path, kind, kw, fault_kind, text):
-    rig = make_rig(config=DriverConfig(end_state="limp"))
+    rig = _on_sim(config=DriverConfig(end_state="limp"))
     rig.fault_soon(kind, 3, after=40, **kw)
     summary = stream(rig.arm, _wave(1.0), StreamConfig(rate_hz=RATE, log_path=tmp_path / "l.csv"))
     assert not summary.ok and summary.stop_reason == "fault" and summary.exit_code == 1
@@ -131,13 +137,13 @@ def test_every_bus_fault_stops_safely_naming_the_servo(tmp_path, kind, kw, fault
 
 @pytest.mark.parametrize("end", ["limp", "hold"])
 def test_a_stalled_host_trips_every_watchdog_and_the_stop_names_every_servo(tmp_path, end):
-    rig = make_rig(config=DriverConfig(end_state=end, watchdog_s=0.1))
+    rig = _on_sim(config=DriverConfig(end_state=end, watchdog_s=0.1))
     stalled: list[int] = []
 
     def progress(phase, elapsed, total):  # noqa: ANN001, ANN202
         if elapsed > 0.1 and not stalled:
             stalled.append(len(rig.ser.sync_writes()))
-            time.sleep(0.3)  # no instruction for 300 ms: every servo's 100 ms watchdog trips
+            rig.bus.clock.sleep(0.3)  # no instruction for 300 ms: every 100 ms watchdog trips
 
     log_path = tmp_path / "l.csv"
     summary = stream(rig.arm, _wave(1.0), StreamConfig(rate_hz=RATE, error_poll_s=0.1,
@@ -163,7 +169,7 @@ def test_a_stalled_host_trips_every_watchdog_and_the_stop_names_every_servo(tmp_
 
 
 def test_a_normal_stream_with_the_watchdog_armed_polls_it_and_never_trips():
-    rig = make_rig(config=DriverConfig(watchdog_s=0.1))
+    rig = _on_sim(config=DriverConfig(watchdog_s=0.1))
     rig.ser.sent.clear()
     summary = stream(rig.arm, _wave(0.4), StreamConfig(rate_hz=RATE, error_poll_s=0.1))
     assert summary.ok and summary.exit_code == 0 and not summary.faults
@@ -175,7 +181,7 @@ def test_a_normal_stream_with_the_watchdog_armed_polls_it_and_never_trips():
 
 
 def test_a_transient_fault_is_retried_and_the_stream_completes():
-    rig = make_rig()
+    rig = _on_sim()
     rig.fault_soon("drop", 2, after=30, count=2)
     summary = stream(rig.arm, _wave(0.3), StreamConfig(rate_hz=RATE))
     assert summary.ok and summary.read_failures == 2
@@ -184,7 +190,7 @@ def test_a_transient_fault_is_retried_and_the_stream_completes():
 
 def test_clamps_are_counted_logged_and_never_exceeded(tmp_path):
     traj = _wave(0.3, amplitude=0.5, offset=np.array([0, 1.6, 0, 0, 0, 0]))
-    rig = make_rig(traj.q[0].clip(rig_lower := -1.75, 1.75))
+    rig = _on_sim(traj.q[0].clip(rig_lower := -1.75, 1.75))
     summary = stream(rig.arm, traj, StreamConfig(rate_hz=RATE, log_path=tmp_path / "l.csv"))
     assert rig_lower < 0 and summary.ok
     assert summary.clamps["shoulder_pitch"] > 0
@@ -199,7 +205,7 @@ def test_clamps_are_counted_logged_and_never_exceeded(tmp_path):
 
 
 def test_interrupted_run_leaves_a_complete_log_and_the_end_state(tmp_path):
-    rig = make_rig(config=DriverConfig(end_state="limp"))
+    rig = _on_sim(config=DriverConfig(end_state="limp"))
     calls = []
 
     def progress(phase, elapsed, total):  # noqa: ANN001, ANN202
@@ -221,7 +227,7 @@ def test_interrupted_run_leaves_a_complete_log_and_the_end_state(tmp_path):
 
 
 def test_feedback_every_k_cycles_and_summary_json(tmp_path):
-    rig = make_rig()
+    rig = _on_sim()
     summary = stream(rig.arm, _wave(0.2), StreamConfig(rate_hz=RATE, feedback_every=4,
                                                        log_path=tmp_path / "l.csv"))
     log = read_log(tmp_path / "l.csv")
@@ -264,9 +270,7 @@ def test_sleep_until_sleeps_short_of_the_deadline_then_spins_to_it():
 # -- budgets that fit long runs, deadlines that fit the port, replies matched ---------------
 
 def _sim_rig(seed: int = 3, **kw):  # noqa: ANN003, ANN202
-    from stream_rig import SimClock, SimSerial
-
-    return make_rig(clock=SimClock(), serial=SimSerial, seed=seed, **kw)
+    return _on_sim(seed=seed, **kw)
 
 
 def _long_wave(seconds: float) -> Trajectory:
@@ -275,16 +279,21 @@ def _long_wave(seconds: float) -> Trajectory:
     return Trajectory.from_positions(t, q - q[0], NAMES)
 
 
+# Simulated seconds of the long runs below: 2000 cycles at 100 Hz, twenty of the budget's
+# 1 s windows (what a longer run repeats), with about 240 late replies (40 combined ones).
+LONG_S = 20.0
+
+
 def test_a_long_stream_with_late_replies_runs_to_its_end_in_simulated_time():
-    """One simulated minute at 100 Hz (6000 cycles) with 2 % of the replies 25–35 ms late:
-    the stream completes; each late reply costs its servo about one reading. The budget has
-    no whole-run count, so a longer run at the same rate of faults ends the same way (the
-    30-minute run is in benchmarks/bench_long_run.py)."""
+    """20 simulated seconds at 100 Hz (2000 cycles, twenty of the budget's windows) with 2 % of
+    the replies 25–35 ms late: the stream completes; each late reply costs its servo about
+    one reading. The budget has no whole-run count, so a longer run at the same rate of
+    faults ends the same way (the 30-minute run is in benchmarks/bench_long_run.py)."""
     from inbetween.drivers.virtual import Fault
 
     rig = _sim_rig(faults=[Fault("late", probability=0.02, delay_s=0.025, delay_max_s=0.035)])
-    summary = stream(rig.arm, _long_wave(60.0), StreamConfig(rate_hz=100.0, spin_s=0.0))
-    assert summary.ok and summary.cycles == 6001, summary.message
+    summary = stream(rig.arm, _long_wave(LONG_S), StreamConfig(rate_hz=100.0, spin_s=0.0))
+    assert summary.ok and summary.cycles == LONG_S * 100 + 1, summary.message
     share = np.array(list(summary.failures_by_joint.values())) / summary.cycles
     assert np.all((share > 0.01) & (share < 0.06))
     assert max(summary.peak_failure_share.values()) < 0.2       # the window's limit
@@ -294,7 +303,7 @@ def test_a_long_stream_with_late_replies_runs_to_its_end_in_simulated_time():
 
 @pytest.mark.parametrize("strategy", ["indirect", None])
 def test_replies_exactly_30_ms_late_are_never_taken_and_each_costs_one_reading(strategy):
-    """One simulated minute at 100 Hz with 2 % of the replies exactly three periods late:
+    """20 simulated seconds at 100 Hz with 2 % of the replies exactly three periods late:
     each lands in its own servo's slot of a later read, where only its Realtime Tick tells
     it from the answer. Every reading reported is that very request's answer (the
     emulator's truth), and the failed readings are about one per late reply (beside the
@@ -307,8 +316,8 @@ def test_replies_exactly_30_ms_late_are_never_taken_and_each_costs_one_reading(s
     rig = _sim_rig(faults=[Fault("late", probability=0.02, delay_s=0.03)],
                    read_strategy=strategy)
     readings = check_readings(rig)
-    summary = stream(rig.arm, _long_wave(60.0), StreamConfig(rate_hz=100.0, spin_s=0.0))
-    assert summary.ok and summary.cycles == 6001, summary.message
+    summary = stream(rig.arm, _long_wave(LONG_S), StreamConfig(rate_hz=100.0, spin_s=0.0))
+    assert summary.ok and summary.cycles == LONG_S * 100 + 1, summary.message
     assert readings.wrong() == []
     stale = sum(fb.stale for fb, _ in readings.reads)
     late = rig.bus._uses[0]
@@ -374,13 +383,11 @@ def test_a_responder_that_answers_in_1_to_5_ms_streams_at_100_hz_without_a_retry
     miss most of these replies)."""
     from inbetween.drivers.virtual import Fault
 
-    # No watchdog: a busy machine's scheduler may hold this process back for 100 ms (not
-    # the point here); the replies wait in the port meanwhile.
-    rig = make_rig(faults=[Fault("latency", delay_s=0.001, delay_max_s=0.005)], seed=2,
-                   config=DriverConfig(watchdog_s=0))
+    # On a simulated clock: the replies' lateness is the fault's, not the machine's load.
+    rig = _sim_rig(faults=[Fault("latency", delay_s=0.001, delay_max_s=0.005)], seed=2)
     rt = rig.arm.round_trip
     assert 4.0 < rt.rtt_p99_ms and rt.allowance_ms > 2 * 4.0
-    summary = stream(rig.arm, _wave(1.5), StreamConfig(rate_hz=100.0))
+    summary = stream(rig.arm, _wave(1.5), StreamConfig(rate_hz=100.0, spin_s=0.0))
     assert summary.ok and summary.read_failures == 0, summary.message
     assert not [n for n in summary.notes if "retried" in n]
 
@@ -424,7 +431,7 @@ def test_no_wrong_goal_or_reading_under_replies_of_other_requests(tmp_path, name
     from inbetween.drivers.virtual import Fault
 
     start = np.array([0.4, -0.3, 0.2, -0.5, 0.3, -0.2])
-    rig = make_rig(start, prepare=False, seed=1, config=DriverConfig(watchdog_s=0),
+    rig = _on_sim(start, prepare=False, seed=1, config=DriverConfig(watchdog_s=0),
                    faults=[Fault(probability=0.03, **STREAM_FAULTS[name])])
     rest = {i: rig.bus.servo(i).get("Present Position") for i in rig.arm.ids}
     readings = check_readings(rig)
@@ -447,13 +454,13 @@ def test_no_wrong_goal_or_reading_under_replies_of_other_requests(tmp_path, name
 def test_an_alert_bit_with_a_clean_status_is_a_bad_reply_within_the_budget():
     from inbetween.drivers.virtual import Fault
 
-    rig = make_rig()
+    rig = _on_sim()
     rig.fault_soon("alert", 3, after=30, count=3)
     summary = stream(rig.arm, _wave(0.4), StreamConfig(rate_hz=RATE))
     # (an Alert bit on a write's status costs nothing: a write only looks at the error number)
     assert summary.ok and 1 <= summary.failures_by_joint["elbow_pitch"] <= 3, summary.message
     assert sum(summary.failures_by_joint.values()) == summary.failures_by_joint["elbow_pitch"]
-    rig = make_rig()
+    rig = _on_sim()
     rig.bus.inject(Fault("alert", servo_id=3, after_packets=rig.bus.packets_seen + 30))
     summary = stream(rig.arm, _wave(1.0), StreamConfig(rate_hz=RATE))
     fault = summary.faults[0]
@@ -462,7 +469,7 @@ def test_an_alert_bit_with_a_clean_status_is_a_bad_reply_within_the_budget():
 
 
 def test_one_tripped_watchdog_names_that_servo_only():
-    rig = make_rig(config=DriverConfig(watchdog_s=0.1))
+    rig = _on_sim(config=DriverConfig(watchdog_s=0.1))
     calls = []
 
     def progress(phase, elapsed, total):  # noqa: ANN001, ANN202
