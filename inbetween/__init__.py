@@ -20,6 +20,14 @@ command line. ``docs/architecture.md`` in the repository maps them.
 from __future__ import annotations
 
 import importlib
+from pkgutil import extend_path
+
+# From the repository's root (the cwd first on sys.path: ``python -m inbetween`` there), this
+# file is the checkout's inbetween/, which holds only the application: the layers are the
+# folders beside it, mapped under inbetween by pyproject's package-dir. extend_path adds the
+# installed package's directory (the editable install's link tree, a wheel), where they are;
+# in an installed package it adds nothing. Static tools (jedi) read this line the same way.
+__path__ = extend_path(__path__, __name__)
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import sys
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -35,16 +36,10 @@ from inbetween.sim import run_sim
 __all__ = ["DEMO_CLIPS", "EXAMPLES_DIR", "DemoResult", "run_demo"]
 
 
-def _examples_dir() -> Path:
-    """The example clips: beside the packages in a checkout (and an editable install), or
-    where a regular install puts its data files (``<prefix>/share/inbetween/examples``)."""
-    checkout = Path(__file__).resolve().parents[1] / "examples"
-    if checkout.is_dir():
-        return checkout
-    return Path(sys.prefix) / "share" / "inbetween" / "examples"
-
-
-EXAMPLES_DIR = _examples_dir()
+#: The example clips with their arms: the package data of ``inbetween.examples`` (the
+#: repository's examples/, mapped by pyproject's package-dir), the same folder in a checkout's
+#: editable install and in a wheel. A directory on disk: MuJoCo reads the arms by path.
+EXAMPLES_DIR = Path(str(resources.files("inbetween.examples")))
 DEMO_CLIPS = (EXAMPLES_DIR / "wave.toml", EXAMPLES_DIR / "pick_place.toml")
 
 

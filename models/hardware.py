@@ -91,8 +91,8 @@ class ServoSpec:
 
 @dataclass(frozen=True)
 class ServoModel:
-    """Datasheet figures of a servo model at its nominal voltage (``stall_current_a``, A, and
-    ``gear_reduction`` NaN where the table does not give them).
+    """Datasheet figures of a servo model at its nominal voltage (``stall_current_a``, A, NaN
+    where the table does not give it; ``gear_reduction`` None).
 
     Attributes:
         model: the model's stem, its key in ``servos.toml``.
@@ -111,7 +111,7 @@ class ServoModel:
     no_load_speed_rpm: float
     mass_kg: float
     nominal_voltage_v: float
-    gear_reduction: float = math.nan
+    gear_reduction: float | None = None
     stall_current_a: float = math.nan
     voltage_v: tuple[float, ...] = ()
     stall_torque_at_v_nm: tuple[float, ...] = ()
@@ -238,7 +238,8 @@ def load_servo_models(path: str | Path = SERVOS_FILE) -> dict[str, ServoModel]:
                 no_load_speed_rpm=float(fields["no_load_speed_rpm"]),
                 mass_kg=float(fields["mass_kg"]),
                 nominal_voltage_v=float(fields["nominal_voltage_v"]),
-                gear_reduction=float(fields.get("gear_reduction", math.nan)),
+                gear_reduction=(None if "gear_reduction" not in fields
+                                else float(fields["gear_reduction"])),
                 stall_current_a=float(fields.get("stall_current_a", math.nan)),
                 **_voltage_rows(fields),
             )

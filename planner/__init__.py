@@ -7,6 +7,10 @@ exceeded); ``planner.ik.solve`` is the inverse kinematics. Recorded takes are cl
 ``pose_blend``, ``additive_layer``, ``crossfade`` and ``loop_motion``.
 """
 
+if __name__ == "planner":  # imported by the folder's own name (the repository root on sys.path)
+    raise ImportError(f"import inbetween.{__name__}, not {__name__}: the folder is the source "
+                      "of inbetween's package, and a second copy would have other classes")
+
 from inbetween.planner.arm import Arm
 from inbetween.planner.blend import additive_layer, crossfade, loop_motion, to_trajectory
 from inbetween.planner.cleanup import CleanupResult, clean_take

@@ -1,4 +1,5 @@
-"""Every example clip in examples/ loads, plans on its arm and stays within the joint limits,
+"""Every example clip in examples/, read through the package (its data, as an installed wheel
+gives it, complete with the arms it names), loads, plans on its arm and stays within the joint limits,
 passes the simulation, and plans through ``inbetween plan`` to the same CSV as before the
 package layout moved (issue 11)."""
 
@@ -10,11 +11,13 @@ import numpy as np
 import pytest
 
 from inbetween.cli import main
+from inbetween.demo import EXAMPLES_DIR
 from inbetween.drivers.sim import validate
 from inbetween.models import load_arm
 from inbetween.planner import load_clip, plan, plan_retimed
 
-EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.toml"))
+SOURCE = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = sorted(EXAMPLES_DIR.glob("*.toml"))
 
 #: Every 10th row of ``inbetween plan examples/<clip> -o <clip>.csv`` (time and joint
 #: angles) as planned when the layout moved to the inbetween namespace (issue 11): the move
@@ -35,7 +38,16 @@ def _planned_rows(path: Path, out: Path) -> tuple[list[str], np.ndarray]:
 
 
 def test_there_are_examples():
-    assert EXAMPLES, "examples/ holds no clip"
+    assert EXAMPLES, f"{EXAMPLES_DIR} holds no clip"
+
+
+def test_the_package_carries_every_file_of_examples():
+    """pyproject's package-data patterns for inbetween.examples miss no file of examples/."""
+    def files(root: Path) -> set[Path]:
+        return {p.relative_to(root) for p in root.rglob("*")
+                if p.is_file() and "__pycache__" not in p.parts}
+
+    assert files(SOURCE) - files(EXAMPLES_DIR) == set()
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)

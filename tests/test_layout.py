@@ -22,6 +22,8 @@ STDLIB = set(sys.stdlib_module_names)
 #: folder at the repository root → its import name (pyproject's package-dir).
 FOLDERS = {"planner": "inbetween.planner", "models": "inbetween.models",
            "drivers": "inbetween.drivers", "inbetween": "inbetween"}
+#: folder → its import name, for the package that holds only data (no layer, no code).
+DATA_FOLDERS = {"examples": "inbetween.examples"}
 
 #: layer → (third-party top-level names, project packages) it may import.
 LAYERS = {
@@ -191,8 +193,8 @@ def test_every_package_is_listed_for_the_install_and_typed() -> None:
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     packages = {_module_name(p.parent / "__init__.py") for folder in FOLDERS
                 for p in (ROOT / folder).rglob("__init__.py")}
-    assert sorted(config["packages"]) == sorted(packages)
-    assert config["package-dir"] == {v: k for k, v in FOLDERS.items()}
+    assert sorted(config["packages"]) == sorted(packages | set(DATA_FOLDERS.values()))
+    assert config["package-dir"] == {v: k for k, v in {**FOLDERS, **DATA_FOLDERS}.items()}
     for folder in FOLDERS:
         assert (ROOT / folder / "py.typed").exists()
 
@@ -264,6 +266,51 @@ def test_a_regular_install_is_one_package_beside_a_users_models_and_drivers(tmp_
     run = subprocess.run([sys.executable, "-c", code], cwd=project, capture_output=True,
                          text=True, timeout=120)
     assert run.returncode == 0, run.stderr
+
+
+@pytest.mark.parametrize("folder", ["planner", "models", "drivers"])
+def test_a_layer_imported_by_its_folder_name_fails_with_one_line(folder: str) -> None:
+    """From the repository's root (on sys.path as the cwd), ``import planner`` would load a
+    second copy of inbetween.planner, with other classes: it fails, naming the import to use;
+    ``import inbetween.planner`` works there, as one copy."""
+    run = subprocess.run([sys.executable, "-c", f"import {folder}"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode != 0
+    assert run.stderr.splitlines()[-1] == (
+        f"ImportError: import inbetween.{folder}, not {folder}: the folder is the source of "
+        "inbetween's package, and a second copy would have other classes")
+    code = (f"import sys, inbetween.{folder} as m\n"
+            f"assert not any(n == '{folder}' or n.startswith('{folder}.') for n in sys.modules)\n"
+            "assert m.__file__.endswith('__init__.py')\n")
+    run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+
+
+#: name → (the expression to look up, the module path it is defined in, its kind)
+EDITOR_NAMES = {
+    "plan": ("inbetween.plan", "planner/pipeline.py"),
+    "ease": ("inbetween.planner.easing.ease", "planner/easing.py"),
+    "simulate": ("inbetween.drivers.sim.simulate", "drivers/sim/_rollout.py"),
+}
+
+
+@pytest.mark.parametrize("inside", [False, True], ids=["outside", "inside"])
+def test_an_editor_finds_the_definitions_through_the_install(tmp_path, inside: bool) -> None:
+    """jedi (the library behind most editors' Python go-to-definition) follows a script's
+    ``inbetween.…`` names to the functions' source, in a script outside the repository and in
+    one inside it (where the checkout's inbetween/ comes first on the path)."""
+    jedi = pytest.importorskip("jedi")
+    where = ROOT if inside else tmp_path
+    code = "import inbetween\nimport inbetween.planner.easing\nimport inbetween.drivers.sim\n"
+    code += "".join(f"{expr}\n" for expr, _ in EDITOR_NAMES.values())
+    script = jedi.Script(code, path=where / "probe_script.py", project=jedi.Project(where),
+                         environment=jedi.InterpreterEnvironment())
+    for line, (name, (expr, source)) in enumerate(EDITOR_NAMES.items(), start=4):
+        found = script.goto(line, len(expr), follow_imports=True)
+        assert [d.name for d in found] == [name], (expr, found)
+        assert found[0].module_path.resolve() == (ROOT / source).resolve(), expr
+        assert [d.type for d in script.infer(line, len(expr))] == ["function"], expr
 
 
 def _subpackages() -> set[str]:

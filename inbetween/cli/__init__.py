@@ -3,7 +3,8 @@ declaring its arguments and ``run(args) -> exit status``.
 
 The command modules import what they run inside ``run``, so that ``inbetween --help`` and
 a command that needs little start fast. User errors (``PlannerError``, ``DriverError``) are
-printed as one line on standard error with exit status 2, never a traceback; Ctrl-C is
+printed as one line on standard error with exit status 2, never a traceback; so is a
+command that needs an optional extra that is not installed (:data:`EXTRAS`); Ctrl-C is
 status 130.
 """
 
@@ -13,13 +14,17 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from importlib import metadata
 
 from inbetween.drivers import DriverError
 from inbetween.planner import PlannerError
 
 from . import bus, calibrate, demo, export_clip, import_clip, plan, play, record, scan, sim, studio
 
-__all__ = ["build_parser", "main"]
+__all__ = ["EXTRAS", "build_parser", "main"]
+
+#: third-party top-level module → the optional extra of pyproject.toml that installs it.
+EXTRAS = {"av": "video", "tomlkit": "studio", "orjson": "studio", "wsproto": "studio"}
 
 #: name → its module, in the order of ``--help``.
 COMMANDS = {"plan": plan, "sim": sim, "demo": demo, "bus": bus, "play": play, "scan": scan,
@@ -37,6 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="inbetween",
         description="Keyframe animation for physical servo arms.",
     )
+    parser.add_argument("--version", action="version",
+                        version=f"%(prog)s {metadata.version('inbetween')}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS.values():
         command.add(sub)
@@ -68,6 +75,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(COMMANDS[args.command].run(args))
     except (PlannerError, DriverError) as e:
         print(f"inbetween {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as e:
+        extra = EXTRAS.get((e.name or "").partition(".")[0])
+        if extra is None:
+            raise
+        print(f"inbetween {args.command} needs the {extra} extra: "
+              f"pip install 'inbetween[{extra}]'", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"inbetween {args.command}: interrupted", file=sys.stderr)
