@@ -22,8 +22,11 @@ STDLIB = set(sys.stdlib_module_names)
 #: folder at the repository root → its import name (pyproject's package-dir).
 FOLDERS = {"planner": "inbetween.planner", "models": "inbetween.models",
            "drivers": "inbetween.drivers", "inbetween": "inbetween"}
-#: folder → its import name, for the package that holds only data (no layer, no code).
+#: folder → its import name, for the packages that hold only data (no layer, no code).
 DATA_FOLDERS = {"examples": "inbetween.examples"}
+DATA_PACKAGES = {".".join((DATA_FOLDERS["examples"], *d.relative_to(ROOT / "examples").parts))
+                 for d in [ROOT / "examples", *(ROOT / "examples").rglob("*")]
+                 if d.is_dir() and d.name != "__pycache__"}
 
 #: layer → (third-party top-level names, project packages) it may import.
 LAYERS = {
@@ -193,7 +196,7 @@ def test_every_package_is_listed_for_the_install_and_typed() -> None:
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     packages = {_module_name(p.parent / "__init__.py") for folder in FOLDERS
                 for p in (ROOT / folder).rglob("__init__.py")}
-    assert sorted(config["packages"]) == sorted(packages | set(DATA_FOLDERS.values()))
+    assert sorted(config["packages"]) == sorted(packages | DATA_PACKAGES)
     assert config["package-dir"] == {v: k for k, v in {**FOLDERS, **DATA_FOLDERS}.items()}
     for folder in FOLDERS:
         assert (ROOT / folder / "py.typed").exists()
