@@ -3,7 +3,15 @@
 MuJoCo's headless OpenGL backend is chosen as the command line chooses it, before any test
 imports mujoco; property tests are seeded so that every run, and CI, sees the same cases.
 The desk6 fixture and the fast SDK read deadline serve the driver and application tests.
+
+The package under test is the installed one (pyproject's pytest settings put no repository
+folder first on the path). The repository's root is appended, last, for ``benchmarks`` (a
+checkout's tool, not in the package, which tests/test_benchmarks.py checks): the installed
+``inbetween`` comes first, and ``import planner`` from there fails as it should.
 """
+
+import sys
+from pathlib import Path
 
 import dynamixel_sdk.port_handler as sdk_port
 import pytest
@@ -12,6 +20,7 @@ from hypothesis import settings
 from inbetween.cli import headless_gl_default
 
 headless_gl_default()
+sys.path.append(str(Path(__file__).resolve().parents[1]))
 
 from inbetween.models import load_arm, load_hardware_map  # noqa: E402
 
