@@ -187,6 +187,41 @@ def test_no_project_import_inside_a_function_of_the_layers() -> None:
     assert not bad, bad
 
 
+def _private_reaches(module: str, imported: str) -> str | None:
+    """The private module (``pkg._name``) that ``imported`` reaches into from outside its
+    package ``pkg``, or None: only ``pkg`` and the packages below it may import it."""
+    parts = imported.split(".")
+    package = module if SOURCES.get(module, Path()).name == "__init__.py" else module.rpartition(".")[0]
+    for k, part in enumerate(parts):
+        if part.startswith("_") and not part.startswith("__"):
+            owner = ".".join(parts[:k])
+            if package != owner and not package.startswith(owner + "."):
+                return ".".join(parts[: k + 1])
+            return None
+    return None
+
+
+def test_no_module_imports_a_private_module_of_another_package() -> None:
+    """Outside a subpackage, code imports its facade: ``drivers.stream`` may not import
+    ``drivers.dynamixel._replies``, a sibling ``drivers.record`` not ``drivers.stream._budget``."""
+    bad = [f"{SOURCES[m].relative_to(ROOT)}:{node.lineno} imports {reached}"
+           for m in SOURCES for node, name, _ in _imports(SOURCES[m])
+           if name.startswith("inbetween") and (reached := _private_reaches(m, name))]
+    assert not bad, bad
+
+
+def test_the_private_import_check_tells_inside_from_outside() -> None:
+    stream, record = "inbetween.drivers.stream._stream", "inbetween.drivers.record._take"
+    assert _private_reaches(stream, "inbetween.drivers.dynamixel._replies") == \
+        "inbetween.drivers.dynamixel._replies"
+    assert _private_reaches(record, "inbetween.drivers.stream._budget") == \
+        "inbetween.drivers.stream._budget"
+    assert _private_reaches(stream, "inbetween.drivers.stream._budget") is None   # a sibling inside
+    assert _private_reaches("inbetween.drivers.stream", "inbetween.drivers.stream._log") is None
+    assert _private_reaches(stream, "inbetween.drivers.dynamixel") is None       # the facade
+    assert _private_reaches("inbetween.planner.ik", "inbetween.planner._x") is None  # from below
+
+
 def test_every_package_is_listed_for_the_install_and_typed() -> None:
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     packages = {_module_name(p.parent / "__init__.py") for folder in FOLDERS

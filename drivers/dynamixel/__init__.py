@@ -41,6 +41,7 @@ from ._protocol import (
     instruction_packet,
     status_packet,
 )
+from ._replies import RX_MISMATCH
 from ._scan import SCAN_BAUDS, BaudScan, FoundServo, ScanResult, scan, scan_bauds, scan_port
 from ._sdk_port import SerialLike, new_port, open_port, port_label, set_latency_timer
 from ._sync_read import Feedback, describe_hardware_error
@@ -74,6 +75,7 @@ __all__ = [
     "Item",
     "Packet",
     "PacketParser",
+    "RX_MISMATCH",
     "ScanResult",
     "baud_index",
     "SerialLike",

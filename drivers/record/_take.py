@@ -39,8 +39,13 @@ import numpy as np
 
 from inbetween.drivers.dynamixel import DynamixelArm
 from inbetween.drivers.errors import DriverError
-from inbetween.drivers.stream import RowLog, sleep_until
-from inbetween.drivers.stream._budget import FailureBudget, default_max_consecutive, window_cycles
+from inbetween.drivers.stream import (
+    FailureBudget,
+    RowLog,
+    default_max_consecutive,
+    sleep_until,
+    window_cycles,
+)
 
 __all__ = [
     "PositionReader",

@@ -9,7 +9,7 @@ Modules behind this facade: ``_stream`` (the loop), ``_budget`` (failures per se
 row and in a sliding window), ``_log`` (CSV logs), ``_summary``.
 """
 
-from ._budget import BudgetVerdict, FailureBudget, default_max_consecutive
+from ._budget import BudgetVerdict, FailureBudget, default_max_consecutive, window_cycles
 from ._log import CycleLog, RowLog, read_log
 from ._stream import StreamConfig, StreamProgress, sleep_until, stream
 from ._summary import StreamFault, StreamSummary, summarise
@@ -28,4 +28,5 @@ __all__ = [
     "sleep_until",
     "stream",
     "summarise",
+    "window_cycles",
 ]

@@ -40,12 +40,12 @@ import numpy as np
 
 from inbetween.drivers.dynamixel import (
     END_STATES,
+    RX_MISMATCH,
     DynamixelArm,
     Feedback,
     describe_hardware_error,
     smooth_move,
 )
-from inbetween.drivers.dynamixel._replies import RX_MISMATCH
 from inbetween.drivers.errors import DriverError
 from inbetween.planner.trajectory import Trajectory
 
