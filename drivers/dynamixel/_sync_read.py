@@ -174,6 +174,93 @@ class ReadBlock:
                                    for key, it in items.items()}, dict(items))
 
 
+class _Train:
+    """What one Sync Read's train brought, slot by slot (``ids`` in the request's order),
+    and the verdict on it: filled by :meth:`SyncReader._receive_train`, judged here."""
+
+    def __init__(self, ids: Sequence[int]) -> None:
+        self.ids = ids
+        self.reason = [dynamixel_sdk.COMM_RX_TIMEOUT] * len(ids)   # why a slot has no reading
+        self.frames: list[tuple[int, Any]] = []                    # (slot, frame) as they came
+        self.seen: dict[int, tuple[int, float, str]] = {}          # slot: (tick, time, verdict)
+        self.stale_slots: set[int] = set()
+        self.count = [0] * len(ids)
+        self.why = ""
+        self.discarded = 0
+        self.anomalies = 0
+        self.slots: list[int] = []    # the slots of the frames kept, as they came
+        self.order: list[bool] = []   # each kept frame came in the request's order
+
+    def add(self, k: int, rx: Any, seen: tuple[int, float, str]) -> None:
+        self.seen[k] = seen
+        self.count[k] += 1
+        self.frames.append((k, rx))
+
+    def _out_of_place(self, k: int) -> bool:
+        """Slot ``k`` came twice, or its one frame came out of the request's order."""
+        return self.count[k] > 1 or (k in self.slots and not self.order[self.slots.index(k)])
+
+    def judge(self) -> tuple[list[tuple[int, Any]], list[bool]]:
+        """The frames of servos that answered once and whether each came in the request's
+        order; counts the anomalies and marks the slots they cost."""
+        ids, count = self.ids, self.count
+        kept = [(k, rx) for k, rx in self.frames if count[k] == 1]
+        slots = self.slots = [k for k, _ in kept]
+        order = self.order = [max(slots[:t], default=-1) < k < min(slots[t + 1:], default=len(ids))
+                              for t, k in enumerate(slots)]
+        twice = [k for k, c in enumerate(count) if c > 1]
+        self._explain_misplaced(twice)
+        # One anomaly (a servo silent, or one earlier answer arriving late or twice) costs
+        # that servo's reading; two at once may hide each other (another servo's frame in
+        # a silent one's place looks like an answer): the whole train is then rejected.
+        # Servos missing side by side are one anomaly: the train stopped (or one servo's
+        # silence held the next ones back) there.
+        gaps = sum(1 for k, c in enumerate(count) if c == 0 and (k == 0 or count[k - 1]))
+        self.anomalies = self.discarded + len(twice) + order.count(False) + gaps
+        for k in range(len(ids)):
+            if self._out_of_place(k):
+                self.reason[k] = RX_MISMATCH
+        if self.anomalies > 1:
+            self._explain_many(gaps)
+        return kept, order
+
+    def _explain_misplaced(self, twice: list[int]) -> None:
+        """The first reason, if none yet: a servo that answered twice, or frames out of order."""
+        if twice:
+            k = twice[0]
+            self.why = self.why or f"servo ID {self.ids[k]} answered {self.count[k]} times"
+        if not all(self.order):
+            self.why = self.why or "replies came out of the request's order"
+
+    def _explain_many(self, gaps: int) -> None:
+        """The reason of a train rejected whole: its anomalies, which can hide each other."""
+        what = [self.why] if self.why else []
+        what += [f"{gaps} servo(s) did not answer in turn"] if gaps else []
+        self.why = f"{self.anomalies} faults in one train, which can hide each other: " + \
+            "; ".join(what)
+
+    def blame_stale(self, chunks: list[Any]) -> None:
+        """A slot left without a reading whose only frame was stale by its tick lost it to
+        another request's answer, not to silence."""
+        for k in sorted(self.stale_slots):
+            if chunks[k] is None and self.reason[k] == dynamixel_sdk.COMM_RX_TIMEOUT:
+                self.reason[k] = RX_MISMATCH
+                self.why = self.why or (f"servo ID {self.ids[k]}'s reply is another request's "
+                                        f"by its Realtime Tick")
+
+    def result(self, chunks: list[Any]) -> tuple[int | None, int, str]:
+        """``(failed_id, result, detail)`` of the train once its readings are taken."""
+        ids = self.ids
+        if self.anomalies > 1:   # name the first servo that went wrong, not a bystander
+            first = min((k for k in range(len(ids)) if self.count[k] != 1
+                         or not self.order[self.slots.index(k)]), default=0)
+            return ids[first], self.reason[first], self.why
+        missing = [k for k, c in enumerate(chunks) if c is None]
+        if not missing:
+            return None, dynamixel_sdk.COMM_SUCCESS, self.why
+        return ids[missing[0]], self.reason[missing[0]], self.why
+
+
 class SyncReader:
     """Reads ``items`` (control-table items shared by all servos: a dict read as one
     contiguous run, or a :class:`ReadBlock`) of ``ids``.
@@ -289,31 +376,39 @@ class SyncReader:
         the request's order among the others kept; a second frame of a servo (a late or
         duplicated answer of an earlier request) drops that servo's reading, not the
         others'."""
-        ph, port, ids, length = self.ph, self.port, self.ids, self.length
-        reason = [dynamixel_sdk.COMM_RX_TIMEOUT] * len(ids)   # why a slot has no reading
-        frames: list[tuple[int, Any]] = []                    # (slot, frame) as they came
-        seen: dict[int, tuple[int, float, str]] = {}          # slot: (tick, time, verdict)
-        stale_slots: set[int] = set()
-        count = [0] * len(ids)
-        why = ""
-        discarded = 0
+        train = self._receive_train()
+        kept, order = train.judge()
+        if train.anomalies <= 1:
+            for (k, rx), fine in zip(kept, order, strict=True):
+                if fine:
+                    chunks[k] = rx[PKT_ERROR + 1:PKT_ERROR + 1 + self.length]
+                    errors[k] = rx[PKT_ERROR]
+                    self._keep(k, *train.seen[k])
+        train.blame_stale(chunks)
+        if train.why:
+            self.ph.reject(train.why)
+        return train.result(chunks)
+
+    def _receive_train(self) -> _Train:
+        """Every frame of one Sync Read's train as it came, checked one by one (ID, length,
+        the servo's tick); what went wrong on the way."""
+        ph, port, ids = self.ph, self.port, self.ids
+        train = _Train(ids)
         j = 0            # every slot before j has had its chance
-        while True:
-            if j >= len(ids) and not port.getBytesAvailable():
-                break
+        while j < len(ids) or port.getBytesAvailable():
             rx, res = ph.rxPacket(port, False)
             if res != dynamixel_sdk.COMM_SUCCESS:
                 if j < len(ids):
-                    reason[j] = res
+                    train.reason[j] = res
                 if res == dynamixel_sdk.COMM_RX_CORRUPT and not port.timed_out:
                     continue   # a bad CRC: its ID cannot be trusted; the next may be ours
                 break
             k = self._where.get(rx[PKT_ID], -1)
             bad = "" if k >= 0 else f"a reply from ID {rx[PKT_ID]}, not in the request"
-            bad = bad or status_mismatch(rx, ids[k], length, error_may_drop_data=False)
+            bad = bad or status_mismatch(rx, ids[k], self.length, error_may_drop_data=False)
             if bad:
-                why = why or bad
-                discarded += 1
+                train.why = train.why or bad
+                train.discarded += 1
                 continue
             got_s = self.clock()
             verdict, tick = self._judge(k, rx, PKT_ERROR + 1, got_s)
@@ -321,57 +416,11 @@ class SyncReader:
                 # Its own clock says it answered an earlier request: not a frame of this
                 # train at all (it neither fills nor passes a slot).
                 self._drop(k, tick, got_s, verdict)
-                stale_slots.add(k)
+                train.stale_slots.add(k)
                 continue
-            seen[k] = (tick, got_s, verdict)
-            count[k] += 1
-            frames.append((k, rx))
+            train.add(k, rx, (tick, got_s, verdict))
             j = max(j, k + 1)
-        kept = [(k, rx) for k, rx in frames if count[k] == 1]
-        slots = [k for k, _ in kept]
-        order = [max(slots[:t], default=-1) < k < min(slots[t + 1:], default=len(ids))
-                 for t, k in enumerate(slots)]
-        twice = [k for k, c in enumerate(count) if c > 1]
-        if twice:
-            why = why or f"servo ID {ids[twice[0]]} answered {count[twice[0]]} times"
-        if not all(order):
-            why = why or "replies came out of the request's order"
-        # One anomaly (a servo silent, or one earlier answer arriving late or twice) costs
-        # that servo's reading; two at once may hide each other (another servo's frame in
-        # a silent one's place looks like an answer): the whole train is then rejected.
-        # Servos missing side by side are one anomaly: the train stopped (or one servo's
-        # silence held the next ones back) there.
-        gaps = sum(1 for k, c in enumerate(count) if c == 0 and (k == 0 or count[k - 1]))
-        anomalies = discarded + len(twice) + order.count(False) + gaps
-        for k in range(len(ids)):
-            if count[k] > 1 or (k in slots and not order[slots.index(k)]):
-                reason[k] = RX_MISMATCH
-        if anomalies <= 1:
-            for (k, rx), fine in zip(kept, order, strict=True):
-                if fine:
-                    chunks[k] = rx[PKT_ERROR + 1:PKT_ERROR + 1 + length]
-                    errors[k] = rx[PKT_ERROR]
-                    self._keep(k, *seen[k])
-        else:
-            what = [why] if why else []
-            what += [f"{gaps} servo(s) did not answer in turn"] if gaps else []
-            why = f"{anomalies} faults in one train, which can hide each other: " + \
-                "; ".join(what)
-        for k in sorted(stale_slots):
-            if chunks[k] is None and reason[k] == dynamixel_sdk.COMM_RX_TIMEOUT:
-                reason[k] = RX_MISMATCH
-                why = why or (f"servo ID {ids[k]}'s reply is another request's by its "
-                              f"Realtime Tick")
-        if why:
-            ph.reject(why)
-        missing = [k for k, c in enumerate(chunks) if c is None]
-        if anomalies > 1:   # name the first servo that went wrong, not a bystander
-            first = min((k for k in range(len(ids)) if count[k] != 1
-                         or not order[slots.index(k)]), default=0)
-            return ids[first], reason[first], why
-        if not missing:
-            return None, dynamixel_sdk.COMM_SUCCESS, why
-        return ids[missing[0]], reason[missing[0]], why
+        return train
 
     def _take_fast(self, chunks: list[Any], errors: np.ndarray) -> tuple[int | None, int, str]:
         """Fast Sync Read: one frame, a block per servo; ``(failed_id, result, detail)``.
