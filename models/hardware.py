@@ -263,6 +263,98 @@ def _field(path: Path, joint: str, entry: dict[str, Any], key: str, kind: type,
     return value
 
 
+def _servo_entry(path: Path, k: int, entry: Any, models: Mapping[str, ServoModel]) -> ServoSpec:
+    """The ``k``-th ``[[servo]]`` entry of ``path``, each field checked (one line naming the
+    file, the joint, the field and the value)."""
+    joint = entry.get("joint") if isinstance(entry, dict) else None
+    if not isinstance(joint, str) or not joint:
+        raise PlannerError(f"{path}: servo entry {k}: missing or bad field 'joint'")
+    sid = _field(path, joint, entry, "id", int)
+    model = _field(path, joint, entry, "model", str)
+    zero = _field(path, joint, entry, "zero_ticks", int, 2048)
+    direction = _field(path, joint, entry, "direction", int, 1)
+    ratio = _field(path, joint, entry, "gear_ratio", float, 1.0)
+    problem = (f"id = {sid} outside 0..{MAX_ID}" if not 0 <= sid <= MAX_ID else
+               f"model = {model!r} is not in {SERVOS_FILE.name} ({', '.join(models)})"
+               if model not in models else
+               f"direction = {direction} must be 1 or -1" if direction not in (1, -1) else
+               f"gear_ratio = {ratio} must be > 0" if not (math.isfinite(ratio) and ratio > 0)
+               else f"zero_ticks = {zero} outside 0..4095" if not 0 <= zero <= 4095 else "")
+    if problem:
+        raise PlannerError(f"{path}: joint {joint}: {problem}")
+    mode = _field(path, joint, entry, "mode", str, "position")
+    if mode not in MODES:
+        raise PlannerError(f"{path}: joint {joint}: mode = {mode!r} must be one of "
+                           f"{', '.join(MODES)}")
+    current = _current_limit(path, joint, entry, mode, models[model])
+    shadow_of = _field(path, joint, entry, "shadow_of", int, -1)
+    return ServoSpec(joint, sid, model, zero, direction, ratio, mode, current,
+                     None if shadow_of < 0 else shadow_of)
+
+
+def _current_limit(path: Path, joint: str, entry: dict[str, Any], mode: str,
+                   model: ServoModel) -> float | None:
+    """The entry's ``current_limit_a``, A: required (within the stall current) in
+    ``current_position`` mode, refused in any other; None where it does not apply."""
+    current = _field(path, joint, entry, "current_limit_a", float, math.nan)
+    if mode != "current_position":
+        if "current_limit_a" in entry:
+            raise PlannerError(f"{path}: joint {joint}: current_limit_a applies only with "
+                               f"mode = \"current_position\"")
+        return None
+    cap = model.stall_current_a
+    if not (math.isfinite(current) and 0 < current <= (cap if math.isfinite(cap) else math.inf)):
+        raise PlannerError(f"{path}: joint {joint}: mode = \"current_position\" needs "
+                           f"current_limit_a in (0, {cap:g}] A (the stall current), "
+                           f"got {entry.get('current_limit_a')!r}")
+    return current
+
+
+def _check_unique_ids(path: Path, every: Sequence[ServoSpec]) -> None:
+    seen_ids: dict[int, str] = {}
+    for s in every:
+        if s.id in seen_ids:
+            raise PlannerError(f"{path}: joint {s.joint}: id = {s.id} repeats "
+                               f"(also joint {seen_ids[s.id]})")
+        seen_ids[s.id] = s.joint
+
+
+def _pair_shadows(path: Path, every: Sequence[ServoSpec]
+                  ) -> tuple[tuple[ServoSpec, ...], tuple[ServoSpec, ...]]:
+    """``(joints' own servos, shadows)`` of a map's entries, checked: IDs unique, one own
+    servo per joint, each shadow following its joint's servo with the same model, gear
+    ratio and mode."""
+    _check_unique_ids(path, every)
+    shadows = tuple(s for s in every if s.shadow_of is not None)
+    servos = tuple(s for s in every if s.shadow_of is None)
+    seen: dict[str, int] = {}
+    for s in servos:
+        if s.joint in seen:
+            raise PlannerError(f"{path}: joint {s.joint}: a second servo (id = {s.id}) needs "
+                               f"shadow_of = {seen[s.joint]} to follow the first")
+        seen[s.joint] = s.id
+    for s in shadows:
+        first = next((p for p in servos if p.id == s.shadow_of), None)
+        if first is None or first.joint != s.joint:
+            raise PlannerError(f"{path}: joint {s.joint}: shadow_of = {s.shadow_of} is not the "
+                               f"id of this joint's servo ({seen.get(s.joint, 'none')})")
+        if (s.model, s.gear_ratio, s.mode) != (first.model, first.gear_ratio, first.mode):
+            raise PlannerError(f"{path}: joint {s.joint}: the shadow (id {s.id}) must match its "
+                               f"servo (id {first.id}) in model, gear_ratio and mode")
+    return servos, shadows
+
+
+def _home_deg(path: Path, home: Any, n_servos: int) -> tuple[float, ...] | None:
+    """The map's ``home_deg``, deg, one per joint's servo (None if unset)."""
+    if home is None:
+        return None
+    if (not isinstance(home, list) or len(home) != n_servos
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in home)):
+        raise PlannerError(f"{path}: home_deg = {home!r} must be {n_servos} numbers, "
+                           f"one per servo")
+    return tuple(float(v) for v in home)
+
+
 def load_hardware_map(name_or_path: str | Path) -> HardwareMap:
     """Read a hardware map: a built-in arm's name (``"desk6"``) or a ``.toml`` path.
 
@@ -283,79 +375,13 @@ def load_hardware_map(name_or_path: str | Path) -> HardwareMap:
     entries = data.get("servo")
     if not isinstance(entries, list) or not entries:
         raise PlannerError(f"{path}: no [[servo]] entries")
-    servos = []
-    for k, entry in enumerate(entries):
-        joint = entry.get("joint")
-        if not isinstance(joint, str) or not joint:
-            raise PlannerError(f"{path}: servo entry {k}: missing or bad field 'joint'")
-        sid = _field(path, joint, entry, "id", int)
-        model = _field(path, joint, entry, "model", str)
-        zero = _field(path, joint, entry, "zero_ticks", int, 2048)
-        direction = _field(path, joint, entry, "direction", int, 1)
-        ratio = _field(path, joint, entry, "gear_ratio", float, 1.0)
-        if not 0 <= sid <= MAX_ID:
-            raise PlannerError(f"{path}: joint {joint}: id = {sid} outside 0..{MAX_ID}")
-        if model not in models:
-            raise PlannerError(f"{path}: joint {joint}: model = {model!r} is not in "
-                               f"{SERVOS_FILE.name} ({', '.join(models)})")
-        if direction not in (1, -1):
-            raise PlannerError(f"{path}: joint {joint}: direction = {direction} must be 1 or -1")
-        if not (math.isfinite(ratio) and ratio > 0):
-            raise PlannerError(f"{path}: joint {joint}: gear_ratio = {ratio} must be > 0")
-        if not 0 <= zero <= 4095:
-            raise PlannerError(f"{path}: joint {joint}: zero_ticks = {zero} outside 0..4095")
-        mode = _field(path, joint, entry, "mode", str, "position")
-        if mode not in MODES:
-            raise PlannerError(f"{path}: joint {joint}: mode = {mode!r} must be one of "
-                               f"{', '.join(MODES)}")
-        current = _field(path, joint, entry, "current_limit_a", float, math.nan)
-        if mode == "current_position":
-            cap = models[model].stall_current_a
-            if not (math.isfinite(current) and 0 < current <= (cap if math.isfinite(cap)
-                                                                 else math.inf)):
-                raise PlannerError(f"{path}: joint {joint}: mode = \"current_position\" needs "
-                                   f"current_limit_a in (0, {cap:g}] A (the stall current), "
-                                   f"got {entry.get('current_limit_a')!r}")
-        elif "current_limit_a" in entry:
-            raise PlannerError(f"{path}: joint {joint}: current_limit_a applies only with "
-                               f"mode = \"current_position\"")
-        shadow_of = _field(path, joint, entry, "shadow_of", int, -1)
-        servos.append(ServoSpec(joint, sid, model, zero, direction, ratio, mode,
-                                current if math.isfinite(current) else None,
-                                None if shadow_of < 0 else shadow_of))
-    seen_ids: dict[int, str] = {}
-    for s in servos:
-        if s.id in seen_ids:
-            raise PlannerError(f"{path}: joint {s.joint}: id = {s.id} repeats "
-                               f"(also joint {seen_ids[s.id]})")
-        seen_ids[s.id] = s.joint
-    shadows = tuple(s for s in servos if s.shadow_of is not None)
-    servos = [s for s in servos if s.shadow_of is None]
-    seen: dict[str, int] = {}
-    for s in servos:
-        if s.joint in seen:
-            raise PlannerError(f"{path}: joint {s.joint}: a second servo (id = {s.id}) needs "
-                               f"shadow_of = {seen[s.joint]} to follow the first")
-        seen[s.joint] = s.id
-    for s in shadows:
-        first = next((p for p in servos if p.id == s.shadow_of), None)
-        if first is None or first.joint != s.joint:
-            raise PlannerError(f"{path}: joint {s.joint}: shadow_of = {s.shadow_of} is not the "
-                               f"id of this joint's servo ({seen.get(s.joint, 'none')})")
-        if (s.model, s.gear_ratio, s.mode) != (first.model, first.gear_ratio, first.mode):
-            raise PlannerError(f"{path}: joint {s.joint}: the shadow (id {s.id}) must match its "
-                               f"servo (id {first.id}) in model, gear_ratio and mode")
-    home = data.get("home_deg")
-    if home is not None:
-        if (not isinstance(home, list) or len(home) != len(servos)
-                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in home)):
-            raise PlannerError(f"{path}: home_deg = {home!r} must be {len(servos)} numbers, "
-                               f"one per servo")
-        home = tuple(float(v) for v in home)
+    servos, shadows = _pair_shadows(
+        path, [_servo_entry(path, k, entry, models) for k, entry in enumerate(entries)])
+    home = _home_deg(path, data.get("home_deg"), len(servos))
     ee = data.get("ee")
     if ee is not None and not isinstance(ee, str):
         raise PlannerError(f"{path}: ee = {ee!r} must be a site or body name")
-    return HardwareMap(arm=str(data.get("arm", path.stem)), servos=tuple(servos), ee=ee,
+    return HardwareMap(arm=str(data.get("arm", path.stem)), servos=servos, ee=ee,
                        home_deg=home, path=str(path), shadows=shadows)
 
 
