@@ -128,6 +128,100 @@ def _load_spec(path: str | None, arm_name: str) -> mujoco.MjSpec:
         raise DriverError(f"{path}: cannot load the MJCF model: {_first_line(e)}") from None
 
 
+def _joint_actuators(probe: mujoco.MjModel, spec: mujoco.MjSpec, names: Sequence[str],
+                     where: str | None) -> tuple[list[int], list[int]]:
+    """``(joint ids, actuator ids)`` of the joints ``names``, each a hinge or slide with a
+    joint actuator (the first one on it); names every actuator (sensors refer to them by
+    name)."""
+    if probe.nu == 0:
+        raise DriverError(f"{where}: the model has no actuators to drive its joints")
+    for i, a in enumerate(spec.actuators):
+        if not a.name:
+            a.name = f"_actuator{i}"
+    joint_of_act: dict[int, int] = {}
+    for a in range(probe.nu):
+        if probe.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
+            joint_of_act.setdefault(int(probe.actuator_trnid[a, 0]), a)
+    jids, aids = [], []
+    for name in names:
+        j = mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            raise DriverError(f"{where}: the model has no joint {name!r} (the trajectory's)")
+        if probe.jnt_type[j] not in _ONE_DOF:
+            raise DriverError(f"{where}: joint {name} is not a hinge or slide joint")
+        if j not in joint_of_act:
+            before = probe.body(int(probe.body_parentid[probe.jnt_bodyid[j]])).name
+            raise DriverError(
+                f"{where}: joint {name} has no actuator, so nothing can move it; end the "
+                f"chain before it with --ee (e.g. --ee {before}) or add an actuator")
+        jids.append(j)
+        aids.append(joint_of_act[j])
+    return jids, aids
+
+
+def _home_and_overlaps(probe: mujoco.MjModel, spec: mujoco.MjSpec, arm: Arm
+                       ) -> tuple[np.ndarray, frozenset[tuple[int, int]]]:
+    """The home pose ``(nq,)`` (the model's, the arm's joints at ``arm.home``) and the geom
+    pairs in contact there, whose bodies' contacts ``spec`` now excludes."""
+    home = home_qpos(probe)
+    for name, q in zip(arm.joint_names, arm.home, strict=True):
+        j = mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j >= 0:
+            home[probe.jnt_qposadr[j]] = q
+    # Pairs in contact at home are mounting overlaps: the author meant them to touch, so
+    # the sim copy excludes their bodies' contacts, as an MJCF <exclude> would.
+    home_pairs = _contact_pairs(probe, home)
+    bodies = list(spec.bodies)  # in the model's body order, the world first
+    for b1, b2 in sorted({(int(probe.geom_bodyid[g1]), int(probe.geom_bodyid[g2]))
+                          for g1, g2 in home_pairs}):
+        for b in (b1, b2):  # an exclude names its bodies
+            bodies[b].name = bodies[b].name or f"_body{b}"
+        spec.add_exclude(bodyname1=bodies[b1].name, bodyname2=bodies[b2].name)
+    return home, home_pairs
+
+
+def _add_sensors(spec: mujoco.MjSpec, aids: Sequence[int]) -> None:
+    """An actuator-force sensor per driven actuator, then one contact sensor (found and
+    distance of the nearest contact), last."""
+    for a in aids:
+        spec.add_sensor(
+            name=f"_effort_{spec.actuators[a].name}",
+            type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
+            objname=spec.actuators[a].name,
+        )
+    contact = spec.add_sensor(name="_contacts", type=mujoco.mjtSensor.mjSENS_CONTACT)
+    contact.intprm[:3] = [_FOUND_AND_DIST, _REDUCE_MINDIST, 1]
+
+
+def _check_position_servo(m: mujoco.MjModel, a: int, joint: str, where: str | None) -> None:
+    """A one-line error unless actuator ``a`` is a position servo (fixed gain kp > 0, affine
+    bias ``-kp·q``, no dynamics) with gear 1."""
+    if m.actuator_gear[a, 0] != 1.0:
+        raise DriverError(f"{where}: actuator of joint {joint} has gear "
+                          f"{m.actuator_gear[a, 0]:g}; only gear 1 is modelled")
+    if (m.actuator_gaintype[a] != mujoco.mjtGain.mjGAIN_FIXED
+            or m.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_AFFINE
+            or m.actuator_dyntype[a] != mujoco.mjtDyn.mjDYN_NONE
+            or not m.actuator_gainprm[a, 0] > 0
+            or not np.isclose(m.actuator_biasprm[a, 1], -m.actuator_gainprm[a, 0])):
+        raise DriverError(f"{where}: actuator of joint {joint} is not a position "
+                          f"servo (a <position> actuator with kp > 0)")
+
+
+def _hold_controls(m: mujoco.MjModel, home: np.ndarray) -> tuple[np.ndarray, set[int]]:
+    """``(ctrl0 (nu,), actuated joint ids)``: every joint actuator's control holding the
+    home pose ``(nq,)`` (the trajectory's joints overwrite theirs)."""
+    ctrl0 = np.zeros(m.nu)
+    actuated = set()
+    for a in range(m.nu):
+        if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
+            j = int(m.actuator_trnid[a, 0])
+            actuated.add(j)
+            ctrl0[a] = home[m.jnt_qposadr[j]]
+    return ctrl0, actuated
+
+
 class SimModel:
     """An arm's MuJoCo model with its actuators mapped to a trajectory's joints.
 
@@ -185,54 +279,11 @@ class SimModel:
         where = arm.mjcf_path
         names = tuple(arm.joint_names if joint_names is None else joint_names)
         probe = self._compile(spec, where)
-        if probe.nu == 0:
-            raise DriverError(f"{where}: the model has no actuators to drive its joints")
-        for i, a in enumerate(spec.actuators):  # sensors refer to actuators by name
-            if not a.name:
-                a.name = f"_actuator{i}"
-        joint_of_act = {}
-        for a in range(probe.nu):
-            if probe.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
-                joint_of_act.setdefault(int(probe.actuator_trnid[a, 0]), a)
-        jids, aids = [], []
-        for name in names:
-            j = mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, name)
-            if j < 0:
-                raise DriverError(f"{where}: the model has no joint {name!r} (the trajectory's)")
-            if probe.jnt_type[j] not in _ONE_DOF:
-                raise DriverError(f"{where}: joint {name} is not a hinge or slide joint")
-            if j not in joint_of_act:
-                before = probe.body(int(probe.body_parentid[probe.jnt_bodyid[j]])).name
-                raise DriverError(
-                    f"{where}: joint {name} has no actuator, so nothing can move it; end the "
-                    f"chain before it with --ee (e.g. --ee {before}) or add an actuator")
-            jids.append(j)
-            aids.append(joint_of_act[j])
+        jids, aids = _joint_actuators(probe, spec, names, where)
         if payload_kg > 0:
             _add_payload(spec, arm, payload_kg, payload_at_m, where)
-        home = home_qpos(probe)
-        for name, q in zip(arm.joint_names, arm.home, strict=True):
-            j = mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, name)
-            if j >= 0:
-                home[probe.jnt_qposadr[j]] = q
-        # Pairs in contact at home are mounting overlaps: the author meant them to touch, so
-        # the sim copy excludes their bodies' contacts, as an MJCF <exclude> would.
-        home_pairs = _contact_pairs(probe, home)
-        bodies = list(spec.bodies)  # in the model's body order, the world first
-        for b1, b2 in sorted({(int(probe.geom_bodyid[g1]), int(probe.geom_bodyid[g2]))
-                              for g1, g2 in home_pairs}):
-            for b in (b1, b2):  # an exclude names its bodies
-                bodies[b].name = bodies[b].name or f"_body{b}"
-            spec.add_exclude(bodyname1=bodies[b1].name, bodyname2=bodies[b2].name)
-        for a in aids:
-            spec.add_sensor(
-                name=f"_effort_{spec.actuators[a].name}",
-                type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
-                objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
-                objname=spec.actuators[a].name,
-            )
-        contact = spec.add_sensor(name="_contacts", type=mujoco.mjtSensor.mjSENS_CONTACT)
-        contact.intprm[:3] = [_FOUND_AND_DIST, _REDUCE_MINDIST, 1]
+        home, home_pairs = _home_and_overlaps(probe, spec, arm)
+        _add_sensors(spec, aids)
         m = self._compile(spec, where)
 
         self.model = m
@@ -247,30 +298,43 @@ class SimModel:
             [m.sensor_adr[m.nsensor - 1 - n + i] for i in range(n)], dtype=int
         )
         self.contact_adr = int(m.sensor_adr[m.nsensor - 1])
-        arm_index = [arm.joint_names.index(j) if j in arm.joint_names else -1 for j in names]
-        self.lower = np.array([arm.lower[i] if i >= 0 else m.jnt_range[j, 0] if m.jnt_limited[j]
-                               else -np.inf for i, j in zip(arm_index, jids, strict=True)])
-        self.upper = np.array([arm.upper[i] if i >= 0 else m.jnt_range[j, 1] if m.jnt_limited[j]
-                               else np.inf for i, j in zip(arm_index, jids, strict=True)])
-        self.velocity_limit = np.array(
-            [arm.velocity_limit[i] if i >= 0 else np.inf for i in arm_index]
-        )
-        self.servo = np.array([bool(arm.servo_driven[i]) if i >= 0 else False
-                               for i in arm_index])
-        arm_effort = np.array([arm.effort_limit[i] if i >= 0 else np.inf for i in arm_index])
+        arm_effort = self._take_limits(arm, m)
+        self._clamp_forces(m, arm_effort, where)
+        self._move_back_emf(m, torque_speed_line)
+        self.velocity_feedforward = float(velocity_feedforward)
+        self.home_qpos = home
+        self.ctrl0, actuated = _hold_controls(m, home)
+        self.stand_ins = self._hold_unactuated(m, actuated)
+        self.static_geom = m.body_weldid[m.geom_bodyid] == 0
+        self.home_pairs = home_pairs
 
+    def _take_limits(self, arm: Arm, m: mujoco.MjModel) -> np.ndarray:
+        """The position, velocity limits and servo flags of the mapped joints: the arm's
+        where it has the joint, else the model's range (or none); returns the arm's effort
+        limit per joint, N·m (``inf``: none)."""
+        arm_index = [arm.joint_names.index(j) if j in arm.joint_names else -1
+                     for j in self.joint_names]
+        ranged = m.jnt_limited[self.joint_id].astype(bool)
+        model_lower = np.where(ranged, m.jnt_range[self.joint_id, 0], -np.inf)
+        model_upper = np.where(ranged, m.jnt_range[self.joint_id, 1], np.inf)
+
+        def of_arm(values: Sequence[float] | np.ndarray,
+                   otherwise: np.ndarray | float) -> np.ndarray:
+            picked = np.array([float(values[i]) if i >= 0 else math.nan for i in arm_index])
+            return np.where(np.array(arm_index) >= 0, picked, otherwise)
+
+        self.lower = of_arm(arm.lower, model_lower)
+        self.upper = of_arm(arm.upper, model_upper)
+        self.velocity_limit = of_arm(arm.velocity_limit, np.inf)
+        self.servo = of_arm(np.asarray(arm.servo_driven, dtype=float), 0.0).astype(bool)
+        return of_arm(arm.effort_limit, np.inf)
+
+    def _clamp_forces(self, m: mujoco.MjModel, arm_effort: np.ndarray, where: str | None) -> None:
+        """Check each mapped actuator is a position servo with gear 1; a servo's force clamp
+        becomes its datasheet stall torque (another actuator keeps its own); lift the control
+        ranges (the feed-forward offset must not be clipped). Sets :attr:`effort_limit`."""
         for k, a in enumerate(self.act_id):
-            if m.actuator_gear[a, 0] != 1.0:
-                raise DriverError(f"{where}: actuator of joint {names[k]} has gear "
-                                  f"{m.actuator_gear[a, 0]:g}; only gear 1 is modelled")
-            if (m.actuator_gaintype[a] != mujoco.mjtGain.mjGAIN_FIXED
-                    or m.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_AFFINE
-                    or m.actuator_dyntype[a] != mujoco.mjtDyn.mjDYN_NONE
-                    or not m.actuator_gainprm[a, 0] > 0
-                    or not np.isclose(m.actuator_biasprm[a, 1], -m.actuator_gainprm[a, 0])):
-                raise DriverError(f"{where}: actuator of joint {names[k]} is not a position "
-                                  f"servo (a <position> actuator with kp > 0)")
-            # a servo's clamp is its datasheet stall torque; another actuator keeps its own
+            _check_position_servo(m, int(a), self.joint_names[k], where)
             if math.isfinite(arm_effort[k]) and (self.servo[k]
                                                  or not m.actuator_forcelimited[a]):
                 m.actuator_forcelimited[a] = 1
@@ -280,6 +344,10 @@ class SimModel:
         self.effort_limit = np.where(
             limited, np.abs(m.actuator_forcerange[self.act_id]).min(axis=1), np.inf
         )
+
+    def _move_back_emf(self, m: mujoco.MjModel, torque_speed_line: bool) -> None:
+        """The servos' back-EMF damping moved out of the actuators into the joints (the
+        torque-speed line of the module doc); the velocity gain the feed-forward cancels."""
         kv = -m.actuator_biasprm[self.act_id, 2]
         line = (self.servo & np.isfinite(self.effort_limit) & np.isfinite(self.velocity_limit)
                 & torque_speed_line)
@@ -291,19 +359,6 @@ class SimModel:
         self._ff_gain = np.where(moved, self.emf_damping, kv)
         m.actuator_biasprm[self.act_id[moved], 2] = 0.0
         m.dof_damping[self.dof_adr] += self.emf_damping
-        self.velocity_feedforward = float(velocity_feedforward)
-
-        self.home_qpos = home
-        self.ctrl0 = np.zeros(m.nu)
-        actuated = set()
-        for a in range(m.nu):  # undriven actuators hold the home pose
-            if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
-                j = int(m.actuator_trnid[a, 0])
-                actuated.add(j)
-                self.ctrl0[a] = self.home_qpos[m.jnt_qposadr[j]]
-        self.stand_ins = self._hold_unactuated(m, actuated)
-        self.static_geom = m.body_weldid[m.geom_bodyid] == 0
-        self.home_pairs = home_pairs
 
     def _hold_unactuated(self, m: mujoco.MjModel, actuated: set[int]) -> tuple[str, ...]:
         """Stiff springs at home on the hinge/slide joints no actuator drives: a 20 Hz,
