@@ -26,13 +26,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from inbetween.drivers.dynamixel import (
-    TICKS_PER_REV,
-    DriverConfig,
-    DynamixelArm,
-    ScanResult,
-    ticks_per_rad,
-)
+from inbetween.drivers.bus import DriverConfig, ScanResult, arm_on_bus
+from inbetween.drivers.dynamixel import TICKS_PER_REV, ticks_per_rad
 from inbetween.drivers.errors import DriverError
 from inbetween.drivers.virtual import ScriptedHand, attach_hand, virtual_serial
 from inbetween.models.hardware import HardwareMap, hardware_map_toml, load_hardware_map
@@ -214,7 +209,7 @@ def calibrate(hardware: HardwareMap, arm: Arm, port: str | Any = "virtual", *,
         ask = ask or _virtual_ask(hand, arm)
     else:
         target, ask = port, ask or terminal_ask()
-    drv = DynamixelArm.from_hardware_map(hardware, arm, target, cfg)
+    drv = arm_on_bus(hardware, arm, target, cfg)
     name, joints = drv.port_name, drv.joint_names
     zero: dict[str, int] = {}
     change: dict[str, int] = {}

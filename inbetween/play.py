@@ -13,11 +13,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any, TextIO
 
-from inbetween.drivers.dynamixel import (
-    DriverConfig,
-    DynamixelArm,
-    ScanResult,
-)
+from inbetween.drivers.bus import DriverConfig, ScanResult, arm_on_bus
 from inbetween.drivers.stream import StreamConfig, StreamProgress, StreamSummary, stream
 from inbetween.drivers.virtual import virtual_serial
 from inbetween.models import HardwareMap
@@ -68,7 +64,7 @@ def play(trajectory: Trajectory, hardware: HardwareMap, arm: Arm, *, port: str |
     cfg = driver_config or DriverConfig()
     target = virtual_serial(hardware, arm, baud=cfg.baud, sim=sim) if port == "virtual" else port
     name = port if isinstance(port, str) else "serial"
-    drv = DynamixelArm.from_hardware_map(hardware, arm, target, cfg)
+    drv = arm_on_bus(hardware, arm, target, cfg)
     with drv:
         found = drv.scan()
         if not found.ok:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from inbetween.drivers.dynamixel import DriverConfig, DynamixelArm, ScanResult
+from inbetween.drivers.bus import DriverConfig, ScanResult, arm_on_bus
 from inbetween.drivers.record import (
     PosesResult,
     RecordConfig,
@@ -152,7 +152,7 @@ def record(
                     ScriptedHand(arm.home, hand_motion if hand_motion is not None else sway(arm)))
     else:
         target = port
-    drv = DynamixelArm.from_hardware_map(hardware, arm, target, cfg)
+    drv = arm_on_bus(hardware, arm, target, cfg)
     with drv:
         found = drv.scan()
         if not found.ok:

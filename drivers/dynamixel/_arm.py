@@ -524,6 +524,9 @@ class DynamixelArm:
         """The joint that servo ``servo_id`` drives (a ValueError for an ID not on the arm)."""
         return self.joint_names[self.ids.index(servo_id)]
 
+    #: Hardware Error Status bits in words (the bus interface's name for the family's words).
+    describe_hardware_error = staticmethod(describe_hardware_error)
+
     def hardware_fault_text(self, servo_id: int, what: str) -> str:
         """The line that says servo ``servo_id`` reports a hardware error (``what`` it is)."""
         return (f"servo ID {servo_id} (joint {self.joint_of(servo_id)}) reports a hardware "

@@ -20,7 +20,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from inbetween.drivers.dynamixel import DynamixelArm
+from inbetween.drivers.bus import BusArm
 from inbetween.drivers.errors import DriverError
 from inbetween.drivers.stream import RowLog
 from inbetween.planner.clipfile import save_clip
@@ -83,7 +83,7 @@ class PosesResult:
 
 
 def record_poses(
-    arm: DynamixelArm,
+    arm: BusArm,
     events: Iterable[str],
     *,
     clip_arm: str,

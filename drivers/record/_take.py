@@ -34,10 +34,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import dynamixel_sdk
 import numpy as np
 
-from inbetween.drivers.dynamixel import DynamixelArm
+from inbetween.drivers.bus import RESULT_OK, BusArm
 from inbetween.drivers.errors import DriverError
 from inbetween.drivers.stream import (
     FailureBudget,
@@ -185,7 +184,7 @@ class PositionReader:
     """Reads the arm's positions with retries; charges lost samples to a failure budget
     (:class:`~drivers.stream._budget.FailureBudget`); names a silent servo."""
 
-    def __init__(self, arm: DynamixelArm, config: RecordConfig,
+    def __init__(self, arm: BusArm, config: RecordConfig,
                  clock: Callable[[], float]) -> None:
         self.arm, self.cfg, self.clock = arm, config, clock
         self.budget = self.new_budget(math.nan)
@@ -224,7 +223,7 @@ class PositionReader:
                 except DriverError as e:
                     self.notes.append(str(e))
             q = fb.position_rad
-            if fb.result == dynamixel_sdk.COMM_SUCCESS and np.all(np.isfinite(q)):
+            if fb.result == RESULT_OK and np.all(np.isfinite(q)):
                 # A limp arm's positions are good even when a servo raises its Alert (a
                 # hardware error stops the motor, not the encoder): say so once per servo.
                 for i in set(fb.alert_ids) - self.alerted:
@@ -265,7 +264,7 @@ class PositionReader:
         return None
 
 
-def go_limp(arm: DynamixelArm) -> None:
+def go_limp(arm: BusArm) -> None:
     """Set the bus up as for streaming (``arm.prepare``: Return Delay Time from the driver
     config, the joint limits narrowed to the servos' own), then torque off. ``prepare``
     holds the present pose for a moment: the arm does not move, then it is free.
@@ -284,7 +283,7 @@ def take_row(t_s: float, q: np.ndarray) -> str:
 
 
 def record_take(
-    arm: DynamixelArm,
+    arm: BusArm,
     path: str | Path,
     config: RecordConfig | None = None,
     *,

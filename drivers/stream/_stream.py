@@ -1,4 +1,4 @@
-"""Stream a trajectory to a :class:`~drivers.dynamixel.DynamixelArm` in real time.
+"""Stream a trajectory to an arm on a bus (:class:`~drivers.bus.BusArm`) in real time.
 
 Cycle ``k`` is due at ``t0 + k / rate`` on ``time.monotonic`` (absolute deadlines: an
 early or late cycle does not shift the ones after it); the loop sleeps until about a
@@ -22,7 +22,7 @@ servo stopped and refuses goals; every tripped servo is named) or a servo that r
 too; the arm is left in its end state and the summary says which servo and what happened.
 Ctrl-C does the same, cleanly. Every cycle goes to a CSV log as it happens
 (:mod:`drivers.stream._log`); a :class:`~drivers.stream._summary.StreamSummary` sums the run
-up. The clock and the sleep are the arm's (:attr:`~drivers.dynamixel.DynamixelArm.clock`),
+up. The clock and the sleep are the arm's (:attr:`~drivers.bus.BusArm.clock`),
 so a simulation runs the same loop in simulated time.
 """
 
@@ -35,17 +35,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import dynamixel_sdk
 import numpy as np
 
-from inbetween.drivers.dynamixel import (
-    END_STATES,
-    RX_MISMATCH,
-    DynamixelArm,
-    Feedback,
-    describe_hardware_error,
-    smooth_move,
-)
+from inbetween.drivers.bus import END_STATES, BusArm, Feedback, failure_kind, smooth_move
 from inbetween.drivers.errors import DriverError
 from inbetween.planner.trajectory import Trajectory
 
@@ -58,8 +50,6 @@ __all__ = ["StreamProgress", "StreamConfig", "sleep_until", "stream"]
 StreamProgress = Callable[[str, float, float], None]
 """``progress(phase, elapsed_s, total_s)``: phase ``"soft_start"`` or ``"clip"``."""
 
-_FAILURE_KIND = {dynamixel_sdk.COMM_RX_TIMEOUT: "silent", dynamixel_sdk.COMM_RX_CORRUPT: "corrupt",
-                 RX_MISMATCH: "mismatch"}
 
 
 @dataclass(frozen=True)
@@ -186,7 +176,7 @@ class _PositionLookup:
 class _Run:
     """The state of one stream; its methods are the pieces of the loop."""
 
-    def __init__(self, arm: DynamixelArm, config: StreamConfig) -> None:
+    def __init__(self, arm: BusArm, config: StreamConfig) -> None:
         self.arm, self.cfg = arm, config
         n = len(arm.ids)
         self.budget = self.new_budget(math.nan)
@@ -274,7 +264,7 @@ class _Run:
                 return True
         status = (fb.error > 0) & ~failed
         failed |= status
-        kind = _FAILURE_KIND.get(fb.result, "status")
+        kind = failure_kind(fb.result)
         message = fb.message(arm.joint_names)
         for k in np.flatnonzero(failed).tolist():
             self._kind[k], self._what[k] = kind, message
@@ -311,7 +301,7 @@ class _Run:
                 faulted[i] = f"unreadable ({e})"
                 continue
             if bits:
-                faulted[i] = describe_hardware_error(bits)
+                faulted[i] = arm.describe_hardware_error(bits)
             else:
                 clean.append(i)
         for i, what in faulted.items():
@@ -354,7 +344,7 @@ class _Run:
 
 
 def stream(
-    arm: DynamixelArm,
+    arm: BusArm,
     trajectory: Trajectory,
     config: StreamConfig | None = None,
     progress: StreamProgress | None = None,

@@ -37,7 +37,7 @@ def add(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from inbetween.calibrate import calibrate
-    from inbetween.drivers.dynamixel import DriverConfig
+    from inbetween.drivers.bus import DriverConfig
     from inbetween.models import load_hardware_map
 
     if args.output.suffix != ".toml":

@@ -45,7 +45,7 @@ def add(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from inbetween.drivers.dynamixel import DriverConfig
+    from inbetween.drivers.bus import DriverConfig
     from inbetween.drivers.stream import StreamConfig
     from inbetween.play import play, progress_bar
 

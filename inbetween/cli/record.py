@@ -47,7 +47,7 @@ def add(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from inbetween.drivers.dynamixel import DriverConfig
+    from inbetween.drivers.bus import DriverConfig
     from inbetween.drivers.record import RecordConfig
     from inbetween.planner import PlannerError
     from inbetween.record import record

@@ -30,7 +30,7 @@ def add(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from inbetween.drivers.dynamixel import scan
+    from inbetween.drivers.bus import scan
     from inbetween.drivers.virtual import virtual_serial
     from inbetween.models import load_hardware_map
 
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _report_bauds(args: argparse.Namespace, port: object, hardware: object) -> int:
-    from inbetween.drivers.dynamixel import scan_bauds
+    from inbetween.drivers.bus import scan_bauds
 
     result = scan_bauds(port, ids=args.ids, hardware=hardware, baud=args.baud)
     if args.json:

@@ -5,7 +5,7 @@ arm's hardware map for the whole session, so that live mode, play and capture se
 servos). It is in one mode at a time:
 
 * ``idle``: no driver open;
-* ``live``: a :class:`~drivers.dynamixel.DynamixelArm` prepared as ``inbetween play``
+* ``live``: an arm on the bus (:class:`~drivers.bus.BusArm`) prepared as ``inbetween play``
   prepares it, and a thread that sends a goal every period (``rate_hz``). The goal follows
   the latest pose the page asked for within the safety rules of play: it starts from the
   present pose (the soft start), never leaves the joint limits, and moves at most
@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from inbetween.drivers import DriverError
-from inbetween.drivers.dynamixel import DriverConfig, DynamixelArm, describe_hardware_error
+from inbetween.drivers.bus import BusArm, DriverConfig, arm_on_bus
 from inbetween.drivers.stream import StreamConfig
 from inbetween.drivers.virtual import virtual_serial
 from inbetween.models import HardwareMap
@@ -82,7 +82,7 @@ class ArmLink:
         self.lock = threading.RLock()          # mode changes
         self._bus = threading.Lock()           # the live driver's bus: one user at a time
         self._sent = threading.Condition()     # live: the cycle that sent a pose
-        self._drv: DynamixelArm | None = None
+        self._drv: BusArm | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._target = np.zeros(arm.n_joints)
@@ -100,10 +100,10 @@ class ArmLink:
         if not isinstance(self.port, str) and not self.port.is_open:
             self.port.open()
 
-    def _open(self) -> DynamixelArm:
+    def _open(self) -> BusArm:
         """An open driver whose scan found every servo of the map (409 otherwise)."""
         self._port_ready()
-        drv = DynamixelArm.from_hardware_map(self.hardware, self.arm, self.port, self.config)
+        drv = arm_on_bus(self.hardware, self.arm, self.port, self.config)
         try:
             drv.open()
             found = drv.scan()
@@ -157,7 +157,7 @@ class ArmLink:
             self._thread.start()
             return self.status()
 
-    def _live_loop(self, drv: DynamixelArm, q: np.ndarray) -> None:
+    def _live_loop(self, drv: BusArm, q: np.ndarray) -> None:
         try:
             self._follow(drv, q)
         except Exception as e:  # noqa: BLE001 (a thread's last guard: the status says it)
@@ -165,7 +165,7 @@ class ArmLink:
         with self._sent:
             self._sent.notify_all()
 
-    def _follow(self, drv: DynamixelArm, q: np.ndarray) -> None:
+    def _follow(self, drv: BusArm, q: np.ndarray) -> None:
         """Send a goal every period that follows the asked pose within the limits."""
         period = 1.0 / self.rate_hz
         vlim = np.where(np.isfinite(self.arm.velocity_limit), self.arm.velocity_limit,
@@ -225,14 +225,14 @@ class ArmLink:
                 k += int(-wait / period)
 
     @staticmethod
-    def _health(drv: DynamixelArm, turn: int) -> str | None:
+    def _health(drv: BusArm, turn: int) -> str | None:
         """One servo's health, round robin (``turn``): why live mode must stop (a hardware
         error, a tripped bus watchdog: the servo refuses goals, which a Sync Write never
         tells), else None. A DriverError if it does not answer."""
         servo_id = drv.ids[turn % len(drv.ids)]
         bits, tripped = drv.health(servo_id)
         if bits:
-            return drv.hardware_fault_text(servo_id, describe_hardware_error(bits))
+            return drv.hardware_fault_text(servo_id, drv.describe_hardware_error(bits))
         return drv.watchdog_fault_text(servo_id) if tripped else None
 
     def pose(self, q_rad: np.ndarray) -> float:

@@ -1,0 +1,205 @@
+"""The seam between the code above the wire and a servo family's driver: an arm on a bus.
+
+Streaming, recording, calibration, the scan and the studio's live mode talk to the servos
+through :class:`BusArm`, a ``typing.Protocol`` of what they use: identify the servos
+(:meth:`~BusArm.scan`), prepare them, write goals and read the state once a cycle, read a
+servo's health, arm the family's watchdog, word its faults, leave the arm in its end state
+and close the port. :func:`arm_on_bus` opens the driver of an arm's hardware map; it is the
+one place that names a family, so a second protocol (Feetech STS/SCS, Dynamixel Protocol
+1.0) is its own subpackage under ``drivers/`` (codec, control tables, driver) plus its
+entry here. :class:`~drivers.dynamixel.DynamixelArm` (Protocol 2.0) implements it: checked
+statically below and by ``tests/drivers/test_bus.py``.
+
+The values that cross the seam (:data:`Feedback` a read, :data:`EndReport` how the arm was
+left, :data:`ScanResult` who answered, :data:`DriverConfig` the wire settings) are the
+Dynamixel package's today and a second family returns the same; :func:`failure_kind` reads
+a read's communication result, numbered as both makers' SDKs number them.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+import dynamixel_sdk
+import numpy as np
+
+from inbetween.drivers.dynamixel import (
+    END_STATES,
+    RX_MISMATCH,
+    DriverConfig,
+    DynamixelArm,
+    EndReport,
+    Feedback,
+    ScanResult,
+    SerialLike,
+    scan,
+    scan_bauds,
+    smooth_move,
+)
+
+if TYPE_CHECKING:  # typing only: importing the models would import MuJoCo
+    from inbetween.models import HardwareMap, ServoSpec
+    from inbetween.planner import Arm
+
+__all__ = [
+    "END_STATES",
+    "RESULT_OK",
+    "BusArm",
+    "BusSettings",
+    "CycleLimit",
+    "DriverConfig",
+    "EndReport",
+    "Feedback",
+    "ScanResult",
+    "SerialLike",
+    "arm_on_bus",
+    "failure_kind",
+    "scan",
+    "scan_bauds",
+    "smooth_move",
+]
+
+#: A read that every servo answered (``Feedback.result``; the SDKs' ``COMM_SUCCESS``).
+RESULT_OK = dynamixel_sdk.COMM_SUCCESS
+_FAILURE_KIND = {dynamixel_sdk.COMM_RX_TIMEOUT: "silent", dynamixel_sdk.COMM_RX_CORRUPT: "corrupt",
+                 RX_MISMATCH: "mismatch"}
+
+
+def failure_kind(result: int) -> str:
+    """What a failed read's communication result (``Feedback.result``) was: ``"silent"`` (no
+    answer in time), ``"corrupt"`` (a broken reply), ``"mismatch"`` (a reply rejected as
+    another request's) or ``"status"`` (anything else: the servo's status said so)."""
+    return _FAILURE_KIND.get(result, "status")
+
+
+class BusSettings(Protocol):
+    """What the code above the wire reads of a driver's wire settings (``DriverConfig``)."""
+
+    @property
+    def baud(self) -> int: ...
+    @property
+    def watchdog_s(self) -> float: ...
+    @property
+    def end_state(self) -> str: ...
+
+
+class CycleLimit(Protocol):
+    """What one write + read cycle allows, measured at prepare."""
+
+    @property
+    def max_rate_hz(self) -> float: ...
+
+
+@runtime_checkable
+class BusArm(Protocol):
+    """One arm on one servo bus, its servos in the arm's joint order.
+
+    Arrays are ``(n_joints,)`` in ``joint_names`` order; angles rad, velocities rad/s, times
+    s on :attr:`clock`. Every method that talks to a servo raises a ``DriverError`` (one line
+    naming the port and the servo ID) when it cannot, except :meth:`read_state`, whose
+    :data:`Feedback` says what failed.
+
+    Attributes:
+        ids: the servos' bus IDs, one per joint.
+        joint_names: the joints.
+        servos: the hardware map's entries, one per joint.
+        lower, upper: joint limits, rad; every goal is clamped to them.
+        velocity_limit: rad/s (slow moves use a fraction of it).
+        config: the wire settings (baud, watchdog, end state).
+        port_name: the port, for messages.
+        notes: what the driver noticed on the way (one line each), for the summary.
+        clock, sleep: the time source (s) and the sleep the loops use.
+        cycle: what one cycle allows (None until prepared).
+        last_feedback: the last read (None before the first).
+        clamp_counts: goals clamped per joint, since the driver was made.
+        last_clamped: which joints the last goal clamped, bool.
+        watchdog_ms: the watchdog armed on every servo, ms (0: none armed).
+    """
+
+    ids: tuple[int, ...]
+    joint_names: tuple[str, ...]
+    servos: tuple[ServoSpec, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_limit: np.ndarray
+    port_name: str
+    notes: list[str]
+    clock: Callable[[], float]
+    sleep: Callable[[float], None]
+    last_feedback: Feedback | None
+    clamp_counts: np.ndarray
+    last_clamped: np.ndarray
+    watchdog_ms: int
+
+    @property
+    def config(self) -> BusSettings: ...
+    @property
+    def cycle(self) -> CycleLimit | None: ...
+
+    def open(self) -> BusArm:
+        """Open the port at the configured baud; returns the driver."""
+    def close(self) -> None:
+        """Close the port (the arm stays as it is: :meth:`finish` first)."""
+    def __enter__(self) -> BusArm: ...
+    def __exit__(self, *exc: object) -> None: ...
+    def scan(self, ids: Sequence[int] | None = None) -> ScanResult:
+        """Ping ``ids`` (default: the map's) and compare the models with the map."""
+    def prepare(self) -> None:
+        """With torque off: modes, limits and the wire settings written, the cycle's read
+        chosen and its deadline measured; torque on."""
+    def arm_watchdog(self) -> None:
+        """Arm the family's watchdog (``config.watchdog_s``) on every servo."""
+    def goal_ticks(self, q_rad: np.ndarray) -> np.ndarray:
+        """The servos' position units (int64) for joint angles ``q_rad``, unclamped."""
+    def write_goals(self, q_rad: np.ndarray) -> np.ndarray:
+        """Clamp ``q_rad`` to the limits and send it; returns the goals sent, rad."""
+    def read_state(self, check: bool = False) -> Feedback:
+        """One read of every servo (``check``: a DriverError unless all answered)."""
+    def read_state_confirmed(self, tolerance_rad: float = ...) -> Feedback:
+        """The present pose from reads that agree within ``tolerance_rad``, rad."""
+    def joint_of(self, servo_id: int) -> str:
+        """The joint servo ``servo_id`` drives."""
+    def describe_hardware_error(self, bits: int) -> str:
+        """The family's hardware error bits in words (``"overheating, overload"``)."""
+    def hardware_fault_text(self, servo_id: int, what: str) -> str:
+        """The line that says servo ``servo_id`` reports a hardware error (``what``)."""
+    def watchdog_fault_text(self, servo_id: int) -> str:
+        """The line that says servo ``servo_id``'s watchdog tripped and it stopped."""
+    def silent_ids(self) -> tuple[int, ...]:
+        """The servos that do not answer a ping, in joint order."""
+    def hardware_error(self, servo_id: int) -> int:
+        """One servo's hardware error bits (0: none)."""
+    def health(self, servo_id: int) -> tuple[int, bool]:
+        """``(hardware error bits, watchdog tripped)`` of one servo in one read."""
+    def restore_read(self, servo_id: int) -> None:
+        """After servo ``servo_id`` restarted: its part of the cycle's read set up again."""
+    def finish(self, end_state: str | None = None) -> EndReport:
+        """Leave the arm in ``end_state`` (default ``config.end_state``); idempotent."""
+
+
+def arm_on_bus(hardware: HardwareMap, arm: Arm, port: str | SerialLike,
+               config: DriverConfig | None = None, *,
+               clock: Callable[[], float] = time.monotonic,
+               sleep: Callable[[float], None] = time.sleep) -> BusArm:
+    """The driver of ``arm``'s servos as ``hardware`` maps them, on ``port``, not yet open.
+
+    The one servo family so far is Dynamixel Protocol 2.0; a second family is chosen here
+    by the map.
+
+    Args:
+        hardware: the arm's hardware map (``models.load_hardware_map``).
+        arm: the arm (joint names and order, limits in rad, velocity limits in rad/s, home
+            pose in rad; ``models.load_arm``).
+        port: a port name or a pyserial-like object (the virtual bus's ``VirtualSerial``).
+        config: wire settings and end state (None: the defaults).
+        clock: the time source, s.
+        sleep: sleeps for a number of s.
+    """
+    return DynamixelArm.from_hardware_map(hardware, arm, port, config, clock=clock, sleep=sleep)
+
+
+if TYPE_CHECKING:
+    def _dynamixel_arm_is_a_bus_arm(arm: DynamixelArm) -> BusArm:
+        return arm  # the type checker proves that DynamixelArm has every member of BusArm

@@ -1,0 +1,58 @@
+"""drivers.bus: the Dynamixel driver is an arm on a bus (every member of the interface, with
+the interface's parameters), and nothing above the wire names the Dynamixel driver."""
+
+from __future__ import annotations
+
+import ast
+import inspect
+from pathlib import Path
+
+import dynamixel_sdk
+import numpy as np
+from stream_rig import make_rig
+
+from inbetween.drivers.bus import RESULT_OK, BusArm, arm_on_bus, failure_kind
+from inbetween.drivers.dynamixel import RX_MISMATCH, DynamixelArm
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _methods(cls: type) -> dict[str, inspect.Signature]:
+    return {name: inspect.signature(value) for name, value in vars(cls).items()
+            if callable(value) and not name.startswith("_") or name in ("__enter__", "__exit__")}
+
+
+def test_the_dynamixel_arm_has_every_member_of_the_interface_with_its_parameters() -> None:
+    rig = make_rig()
+    arm = arm_on_bus(rig.hardware, rig.model_arm, rig.ser)
+    assert type(arm) is DynamixelArm
+    rig.arm.write_goals(np.zeros(len(rig.arm.ids)))   # last_clamped is set by the first goal
+    assert isinstance(rig.arm, BusArm)
+    for name, wanted in _methods(BusArm).items():
+        got = inspect.signature(getattr(DynamixelArm, name))
+        params = [p for p in got.parameters if p != "self"]
+        assert params == [p for p in wanted.parameters if p != "self"], name
+
+
+def test_failure_kinds_follow_the_sdks_numbering() -> None:
+    assert RESULT_OK == dynamixel_sdk.COMM_SUCCESS
+    assert [failure_kind(r) for r in (dynamixel_sdk.COMM_RX_TIMEOUT, dynamixel_sdk.COMM_RX_CORRUPT,
+                                      RX_MISMATCH, dynamixel_sdk.COMM_TX_FAIL)] == \
+        ["silent", "corrupt", "mismatch", "status"]
+
+
+def test_nothing_above_the_wire_names_the_dynamixel_driver() -> None:
+    """Streaming, recording, calibration, play and the studio take a BusArm; only the
+    Dynamixel package and the bus module (which opens it) name DynamixelArm."""
+    allowed = {ROOT / "drivers" / "bus.py"}
+    bad = []
+    for folder in ("drivers", "inbetween"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            if path in allowed or (ROOT / "drivers" / "dynamixel") in path.parents:
+                continue
+            names = {n.id for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.Name)}
+            names |= {a.name for n in ast.walk(ast.parse(path.read_text()))
+                      if isinstance(n, ast.ImportFrom) for a in n.names}
+            if "DynamixelArm" in names:
+                bad.append(str(path.relative_to(ROOT)))
+    assert not bad, bad
