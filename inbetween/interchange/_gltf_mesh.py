@@ -6,8 +6,7 @@ Boxes, planes and meshes are flat-shaded; spheres, ellipsoids, capsules and cyli
 smooth-shaded grids of rings (a ring that collapses to a point, at a pole or a cap's
 centre, gives triangles instead of quads).
 
-A geom is visual when MuJoCo's viewer shows it by default: group 0, 1 or 2, and not fully
-transparent.
+The visual geoms and their colours are ``models.visual``'s (what MuJoCo's viewer shows).
 """
 
 from __future__ import annotations
@@ -17,15 +16,13 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from inbetween.models.visual import geom_rgba, visual_geoms
 from inbetween.planner.rotations import matrix_from_quat
 
 __all__ = ["TriangleMesh", "body_meshes"]
 
 #: Segments around a round geom, and rings per quarter turn of a sphere's meridian.
 _AROUND, _QUARTER = 24, 6
-#: MuJoCo's default geom colour: a geom with a material and this colour shows the material's.
-_DEFAULT_RGBA = (0.5, 0.5, 0.5, 1.0)
-_VISIBLE_GROUPS = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,14 +151,6 @@ def _mesh(model: mujoco.MjModel, mesh_id: int):
     return pos, np.repeat(normal, 3, axis=0), np.arange(pos.shape[0]).reshape(-1, 3)
 
 
-def _rgba(model: mujoco.MjModel, g: int) -> tuple[float, float, float, float]:
-    rgba = tuple(float(x) for x in model.geom_rgba[g])
-    mat = int(model.geom_matid[g])
-    if mat >= 0 and np.allclose(rgba, _DEFAULT_RGBA):
-        rgba = tuple(float(x) for x in model.mat_rgba[mat])
-    return rgba  # type: ignore[return-value]
-
-
 def _geom_shape(model: mujoco.MjModel, g: int):
     """``(positions, normals, triangles)`` in the geom's frame, or a reason it has none."""
     kind = mujoco.mjtGeom(int(model.geom_type[g]))
@@ -197,11 +186,8 @@ def body_meshes(model: mujoco.MjModel, body: int) -> tuple[list[TriangleMesh], l
         visual geom that has no triangle form here (height fields, infinite planes).
     """
     meshes, notes = [], []
-    for g in np.flatnonzero(model.geom_bodyid == body):
-        g = int(g)
-        rgba = _rgba(model, g)
-        if model.geom_group[g] >= _VISIBLE_GROUPS or rgba[3] <= 0:
-            continue
+    for g in visual_geoms(model, body):
+        rgba = geom_rgba(model, g)
         name = model.geom(g).name or f"geom{g}"
         shape = _geom_shape(model, g)
         if isinstance(shape, str):

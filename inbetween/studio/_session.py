@@ -40,6 +40,7 @@ from inbetween.drivers.sim import SimConfig, check_result, plot_trajectory, simu
 from inbetween.fit import retime_to_servos
 from inbetween.models import builtin_arms, load_arm
 from inbetween.models.loader import home_qpos
+from inbetween.models.visual import geom_rgba, visual_geoms
 from inbetween.planner import Arm, Clip, PlannerError, check_limits, clip_motion, plan
 from inbetween.planner import plan_retimed as planner_plan_retimed
 from inbetween.planner.clipfile import clip_from_data, read_text
@@ -159,7 +160,7 @@ class _Kinematics:
             adr.append(int(m.jnt_qposadr[j]))
             home[adr[-1]] = q
         self.home, self.adr = home, np.array(adr)
-        self.geoms = [g for g in range(m.ngeom) if _visual(m, g)]
+        self.geoms = visual_geoms(m)
         self.bodies = sorted({int(m.geom_bodyid[g]) for g in self.geoms})
         self.body_names = [m.body(b).name or f"body{b}" for b in self.bodies]
 
@@ -192,7 +193,7 @@ class _Kinematics:
             item = {"body": self.body_names[self.bodies.index(b)], "name": m.geom(g).name,
                     "type": kind, "size": _rounded(m.geom_size[g], 6),
                     "pos": _rounded(m.geom_pos[g], 6), "quat_wxyz": _rounded(m.geom_quat[g], 6),
-                    "rgba": _rounded(_rgba(m, g), 4)}
+                    "rgba": _rounded(geom_rgba(m, g), 4)}
             if kind == "mesh":
                 mesh = int(m.geom_dataid[g])
                 v0, nv = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
@@ -201,24 +202,6 @@ class _Kinematics:
                 item["faces"] = np.asarray(m.mesh_face[f0:f0 + nf], dtype=np.int64)
             geoms.append(item)
         return {"bodies": list(self.body_names), "geoms": geoms}
-
-
-_DEFAULT_RGBA = (0.5, 0.5, 0.5, 1.0)
-
-
-def _rgba(m: mujoco.MjModel, g: int) -> np.ndarray:
-    """A geom's colour: its own, or its material's where it keeps MuJoCo's default."""
-    rgba = np.array(m.geom_rgba[g], dtype=float)
-    mat = int(m.geom_matid[g])
-    if mat >= 0 and np.allclose(rgba, _DEFAULT_RGBA):
-        rgba = np.array(m.mat_rgba[mat], dtype=float)
-    return rgba
-
-
-def _visual(m: mujoco.MjModel, g: int) -> bool:
-    """Shown by MuJoCo's viewer by default (the glTF exporter's rule): group 0-2, not fully
-    transparent."""
-    return int(m.geom_group[g]) < 3 and _rgba(m, g)[3] > 0
 
 
 def _stat(path: Path) -> tuple[int, int] | None:
