@@ -22,9 +22,11 @@ A gripper servo drives a joint off the IK chain (keyed as its own track); ``mode
 "current_position"`` with ``current_limit_a`` runs it in current-based position mode, so that
 it grips with at most that current.
 
-``models/servos.toml`` holds per servo model the stall torque (N·m) and current (A), no-load
-speed (rpm), mass (kg) and nominal voltage (V) from the ROBOTIS e-Manual; it is the one
-source of these figures (the virtual servos of ``drivers`` read them from here too).
+``models/servos.toml`` is the registry of servo models: per model the bus it speaks, the
+stall torque (N·m) and current (A), no-load speed (rpm), mass (kg) and nominal voltage (V)
+from the ROBOTIS e-Manual, the current unit (A), and the firmware the virtual bus emulates
+(:class:`EmulatedFirmware`); it is the one place a model is described (the driver and the
+virtual servos of ``drivers`` read it from here; addresses come from the SDK's tables).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from inbetween.planner.errors import PlannerError
 
 __all__ = [
     "ARMS_DIR",
+    "EmulatedFirmware",
     "HardwareMap",
     "ServoModel",
     "ServoSpec",
@@ -90,6 +93,25 @@ class ServoSpec:
 
 
 @dataclass(frozen=True)
+class EmulatedFirmware:
+    """What a model's firmware starts with and accepts, as the virtual bus emulates it.
+
+    Attributes:
+        version: the Firmware Version it reports.
+        modes: the Operating Mode values it accepts.
+        velocity_limit_max: the largest Velocity Limit it accepts, raw.
+        voltage_range: ``(min, max)`` accepted for the voltage limits, raw.
+        defaults: ``(item name, raw value)`` initial values beyond its family's common ones.
+    """
+
+    version: int
+    modes: tuple[int, ...]
+    velocity_limit_max: int
+    voltage_range: tuple[int, int]
+    defaults: tuple[tuple[str, int], ...] = ()
+
+
+@dataclass(frozen=True)
 class ServoModel:
     """Datasheet figures of a servo model at its nominal voltage (``stall_current_a``, A, and
     ``gear_reduction`` NaN where the table does not give them).
@@ -104,6 +126,9 @@ class ServoModel:
         stall_current_a: stall current, A.
         voltage_v: the supply voltages the datasheet lists, V, ascending.
         stall_torque_at_v_nm, no_load_speed_at_v_rpm: the figures at those voltages.
+        bus: the protocol family it speaks (``"dynamixel_2"``).
+        current_unit_a: amperes per raw unit of its current items (None: no current sensing).
+        firmware: what the virtual bus emulates of it (None: not emulated).
     """
 
     model: str
@@ -116,6 +141,9 @@ class ServoModel:
     voltage_v: tuple[float, ...] = ()
     stall_torque_at_v_nm: tuple[float, ...] = ()
     no_load_speed_at_v_rpm: tuple[float, ...] = ()
+    bus: str = "dynamixel_2"
+    current_unit_a: float | None = None
+    firmware: EmulatedFirmware | None = None
 
     def at_supply(self, supply_v: float) -> tuple[float, float]:
         """The stall torque (N·m) and no-load speed (rpm) at ``supply_v`` volts, linear between
@@ -226,8 +254,16 @@ def _voltage_rows(fields: dict[str, Any]) -> dict[str, tuple[float, ...]]:
     return rows
 
 
+def _firmware(fields: dict[str, Any]) -> EmulatedFirmware:
+    low, high = (int(v) for v in fields["voltage_range"])
+    return EmulatedFirmware(
+        version=int(fields["version"]), modes=tuple(int(m) for m in fields["modes"]),
+        velocity_limit_max=int(fields["velocity_limit_max"]), voltage_range=(low, high),
+        defaults=tuple((str(k), int(v)) for k, v in fields.get("defaults", {}).items()))
+
+
 def load_servo_models(path: str | Path = SERVOS_FILE) -> dict[str, ServoModel]:
-    """The datasheet table ``servos.toml`` as ``{model stem: ServoModel}``."""
+    """The registry ``servos.toml`` as ``{model stem: ServoModel}``."""
     path = Path(path)
     out = {}
     for model, fields in _read_toml(path).items():
@@ -241,6 +277,10 @@ def load_servo_models(path: str | Path = SERVOS_FILE) -> dict[str, ServoModel]:
                 gear_reduction=float(fields.get("gear_reduction", math.nan)),
                 stall_current_a=float(fields.get("stall_current_a", math.nan)),
                 **_voltage_rows(fields),
+                bus=str(fields["bus"]),
+                current_unit_a=(float(fields["current_unit_a"]) if "current_unit_a" in fields
+                                else None),
+                firmware=_firmware(fields["firmware"]) if "firmware" in fields else None,
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise PlannerError(f"{path}: servo model {model}: bad or missing field {exc}") from None

@@ -21,6 +21,7 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 from inbetween.drivers.errors import DriverError
+from inbetween.models.hardware import load_servo_models
 
 if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
@@ -45,12 +46,12 @@ BAUD_BPS: Mapping[int, int] = MappingProxyType({
 })
 
 
-#: Amperes per raw unit of Present/Goal Current and Current Limit, by model (e-Manual; the
-#: SDK's tables give these items in raw units only). Models without current sensing
-#: (XL430, XC430) have none.
+#: Amperes per raw unit of Present/Goal Current and Current Limit, by model: the registry's
+#: (``models/servos.toml``; the SDK's tables give these items in raw units only). Models
+#: without current sensing (XL430, XC430) have none.
 CURRENT_UNIT_A: Mapping[str, float] = MappingProxyType({
-    "xm430_w350": 0.00269, "xm430_w210": 0.00269, "xm540_w270": 0.00269, "xl330_m288": 0.001,
-})
+    name: model.current_unit_a for name, model in load_servo_models().items()
+    if model.current_unit_a is not None})
 
 def baud_index(baud_bps: int, where: str) -> int:
     """The Baud Rate (8) item value for a rate, the inverse of :data:`BAUD_BPS`.

@@ -1,13 +1,14 @@
 """What the virtual bus emulates of each X-series model beyond its control table.
 
 Addresses and sizes come from the SDK's control tables (:mod:`drivers.dynamixel._control_table`);
-the physical figures (stall torque and current, no-load speed, nominal voltage) come from
-the models' datasheet table ``models/servos.toml`` through :mod:`models.hardware`, their
-one source. This module holds only what is the firmware's: the *initial values* of the
-control table (ROBOTIS e-Manual, "Control Table" of each model), the firmware version,
-the Present Current unit, the accepted Operating Modes and value ranges, and the blocks of
-Indirect Address → Indirect Data entries with the table's true end (the SDK's tables name
-only the first entry of each block). Values are raw control-table units.
+everything else about a model comes from the registry ``models/servos.toml`` through
+:mod:`models.hardware`, the one place a model is described: the physical figures (stall
+torque and current, no-load speed, nominal voltage), the Present Current unit, and its
+firmware (version, accepted Operating Modes and value ranges, initial values that differ
+from the family's). This module holds what is the X-series firmware's as a family: the
+common *initial values* of the control table (ROBOTIS e-Manual, "Control Table"), and the
+blocks of Indirect Address → Indirect Data entries with the table's true end (the SDK's
+tables name only the first entry of each block). Values are raw control-table units.
 """
 
 from __future__ import annotations
@@ -17,9 +18,9 @@ from dataclasses import dataclass, field
 from functools import cache
 from types import MappingProxyType
 
-from inbetween.drivers.dynamixel import CURRENT_UNIT_A, ControlTable, load_control_table
+from inbetween.drivers.dynamixel import ControlTable, load_control_table
 from inbetween.drivers.errors import DriverError
-from inbetween.models.hardware import ServoModel, load_servo_models
+from inbetween.models.hardware import EmulatedFirmware, ServoModel, load_servo_models
 
 __all__ = ["FirmwareSpec", "IndirectBlock", "spec_for", "supported_models"]
 
@@ -128,76 +129,28 @@ class FirmwareSpec:
         return self.datasheet.nominal_voltage_v
 
 
-@dataclass(frozen=True)
-class _Firmware:
-    firmware: int
-    current_unit_a: float | None
-    modes: tuple[int, ...]
-    vel_max: int
-    voltage_range: tuple[int, int]
-    overrides: Mapping[str, int]
-
-
-def _fw(*, firmware: int, current_unit_a: float | None, modes: tuple[int, ...], vel_max: int,
-        voltage_range: tuple[int, int], **overrides: int) -> _Firmware:
-    return _Firmware(firmware, current_unit_a, modes, vel_max, voltage_range,
-                     {k.replace("_", " "): v for k, v in overrides.items()})
-
-
-def _spec(model: str, fw: _Firmware, datasheet: ServoModel) -> FirmwareSpec:
+def _spec(model: str, datasheet: ServoModel, fw: EmulatedFirmware) -> FirmwareSpec:
     table = load_control_table(model)
     defaults = {k: v for k, v in _COMMON.items() if table.has(k)}
     defaults["Model Number"] = int(table.model_number or 0)
-    defaults["Firmware Version"] = fw.firmware
-    defaults.update(fw.overrides)
+    defaults["Firmware Version"] = fw.version
+    defaults.update(fw.defaults)
     unknown = [k for k in defaults if not table.has(k)]
     if unknown:
-        raise DriverError(f"servo_specs {model}: defaults for items it lacks: {unknown}")
+        raise DriverError(f"models/servos.toml: {model}: firmware defaults for items its "
+                          f"control table lacks: {unknown}")
     indirect = _indirect_blocks(table)
     end = max([table.size_bytes] + [b.data_address + b.count for b in indirect])
-    return FirmwareSpec(model, fw.firmware, fw.current_unit_a, frozenset(fw.modes), fw.vel_max,
-                        fw.voltage_range, datasheet, MappingProxyType(defaults), indirect, end)
-
-
-_ALL_MODES = (0, 1, 3, 4, 5, 16)
-_NO_CURRENT_MODES = (1, 3, 4, 16)  # XL430/XC430 have no current sensing
-
-# Firmware facts per model (e-Manual control tables). Velocity Limit defaults equal the
-# no-load speed of servos.toml in 0.229 rpm units.
-_FIRMWARE: dict[str, _Firmware] = {
-    "xl430_w250": _fw(firmware=52, current_unit_a=None, modes=_NO_CURRENT_MODES, vel_max=1023,
-                      voltage_range=(60, 140), Temperature_Limit=72, Max_Voltage_Limit=140,
-                      Min_Voltage_Limit=60, Velocity_Limit=265, Velocity_I_Gain=1000,
-                      Position_P_Gain=640, Position_D_Gain=4000),
-    "xc430_w150": _fw(firmware=52, current_unit_a=None, modes=_NO_CURRENT_MODES, vel_max=1023,
-                      voltage_range=(60, 140), Temperature_Limit=72, Max_Voltage_Limit=140,
-                      Min_Voltage_Limit=60, Velocity_Limit=460, Velocity_I_Gain=1000,
-                      Position_P_Gain=640, Position_D_Gain=4000),
-    "xm430_w350": _fw(firmware=48, current_unit_a=CURRENT_UNIT_A["xm430_w350"],
-                      modes=_ALL_MODES, vel_max=1023,
-                      voltage_range=(95, 160), Current_Limit=1193, Velocity_Limit=200),
-    "xm430_w210": _fw(firmware=48, current_unit_a=CURRENT_UNIT_A["xm430_w210"],
-                      modes=_ALL_MODES, vel_max=1023,
-                      voltage_range=(95, 160), Current_Limit=1193, Velocity_Limit=330),
-    "xm540_w270": _fw(firmware=48, current_unit_a=CURRENT_UNIT_A["xm540_w270"],
-                      modes=_ALL_MODES, vel_max=1023,
-                      voltage_range=(95, 160), Current_Limit=2047, Velocity_Limit=128),
-    "xl330_m288": _fw(firmware=46, current_unit_a=CURRENT_UNIT_A["xl330_m288"],
-                      modes=_ALL_MODES, vel_max=2047,
-                      voltage_range=(31, 70), Temperature_Limit=70, Max_Voltage_Limit=70,
-                      Min_Voltage_Limit=35, Current_Limit=1750, Velocity_Limit=445,
-                      Velocity_I_Gain=1000, Position_P_Gain=400),
-}
+    return FirmwareSpec(model, fw.version, datasheet.current_unit_a, frozenset(fw.modes),
+                        fw.velocity_limit_max, fw.voltage_range, datasheet,
+                        MappingProxyType(defaults), indirect, end)
 
 
 @cache
 def _specs() -> dict[str, FirmwareSpec]:
-    sheets = load_servo_models()
-    missing = [m for m in _FIRMWARE if m not in sheets]
-    if missing:
-        raise DriverError(f"models/servos.toml: no datasheet figures for emulated model(s) "
-                          f"{', '.join(missing)}")
-    return {m: _spec(m, fw, sheets[m]) for m, fw in _FIRMWARE.items()}
+    """Every model of the registry (``models/servos.toml``) with a ``firmware`` entry."""
+    return {m: _spec(m, sheet, sheet.firmware)
+            for m, sheet in load_servo_models().items() if sheet.firmware is not None}
 
 
 def supported_models() -> tuple[str, ...]:
@@ -206,7 +159,7 @@ def supported_models() -> tuple[str, ...]:
     Returns:
         The names, sorted (``"xm430_w350"`` …).
     """
-    return tuple(sorted(_FIRMWARE))
+    return tuple(sorted(_specs()))
 
 
 def spec_for(model: str | int) -> FirmwareSpec:

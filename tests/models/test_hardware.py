@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inbetween.drivers.dynamixel import rad_from_ticks, ticks_from_rad
+from inbetween.drivers.dynamixel import CURRENT_UNIT_A, rad_from_ticks, ticks_from_rad
+from inbetween.drivers.virtual import spec_for, supported_models
 from inbetween.models import load_hardware_map
 from inbetween.models.hardware import ServoSpec, load_servo_models
 from inbetween.planner.errors import PlannerError
@@ -77,6 +78,32 @@ def test_servo_models_table() -> None:
     stems = Path(__import__("dynamixel_easy_sdk").__file__).parent / "control_table"
     for model in table:  # every model names a control table the SDK ships
         assert (stems / f"{model}.model").is_file()
+
+
+def test_the_registry_describes_each_model_once_for_every_reader() -> None:
+    """servos.toml is the one description of a model: its bus, its current unit (the
+    driver's) and its emulated firmware (the virtual bus's) are read from it."""
+    table = load_servo_models()
+    assert {m.bus for m in table.values()} == {"dynamixel_2"}
+    assert dict(CURRENT_UNIT_A) == {k: m.current_unit_a for k, m in table.items()
+                                    if m.current_unit_a is not None}
+    assert table["xl430_w250"].current_unit_a is None      # Present Load, no current sensing
+    assert set(supported_models()) == {k for k, m in table.items() if m.firmware is not None}
+    for name in supported_models():
+        fw, spec = table[name].firmware, spec_for(name)
+        assert (spec.firmware, spec.modes, spec.velocity_limit_max, spec.voltage_range) == \
+            (fw.version, frozenset(fw.modes), fw.velocity_limit_max, fw.voltage_range)
+        assert spec.current_unit_a == table[name].current_unit_a
+        assert all(spec.defaults[item] == value for item, value in fw.defaults)
+
+
+def test_a_registry_entry_without_its_bus_is_one_line(tmp_path) -> None:
+    text = (Path(__file__).parents[2] / "models" / "servos.toml").read_text()
+    bad = tmp_path / "servos.toml"
+    bad.write_text(text.replace('bus = "dynamixel_2"\n', "", 1))
+    with pytest.raises(PlannerError, match=r"servos.toml: servo model xm430_w350: bad or "
+                                           r"missing field 'bus'$"):
+        load_servo_models(bad)
 
 
 @pytest.mark.parametrize(
