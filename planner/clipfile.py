@@ -38,10 +38,13 @@ Degrees appear only here (``deg``, ``*_deg_s``, ``rpy_deg``); the loaded clip is
 
 from __future__ import annotations
 
+import copy
 import math
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from inbetween.planner.errors import PlannerError
 from inbetween.planner.keyframes import (
@@ -56,8 +59,11 @@ from inbetween.planner.keyframes import (
     WeightTrack,
 )
 
+if TYPE_CHECKING:
+    from inbetween.planner.timing import TimeMap
+
 __all__ = ["clip_from_data", "dumps_clip", "load_clip", "loads_clip", "read_text", "read_toml",
-           "save_clip"]
+           "retimed_clip_data", "save_clip"]
 
 _CLIP_FIELDS = {"arm", "ee", "fps", "duration_s", "loop", "mode", "tracks", "effector", "name",
                 "poses", "weights", "audio", "audio_offset_s"}
@@ -444,3 +450,37 @@ def save_clip(clip: Clip, path: str | Path) -> None:
         path: the file to write (replaced if it exists).
     """
     Path(path).write_text(dumps_clip(clip), encoding="utf-8")
+
+
+def retimed_clip_data(data: dict[str, Any], tmap: TimeMap) -> dict[str, Any]:
+    """A clip file's data (as read from its TOML, degrees and seconds) retimed: every key
+    time (joint, weight and effector keys, spans, the duration) moved by ``tmap`` (a
+    retiming's :class:`~planner.timing.TimeMap`), rounded to 0.1 ms, and Bezier/Hermite
+    slopes (``in_deg_s``, ``out_deg_s``) divided by the slow-down there. ``data`` is not
+    changed."""
+    out = copy.deepcopy(data)
+
+    def new_t(t: float) -> float:
+        return round(float(tmap.new_from_authored(float(t))), 4)
+
+    def k_at(t: float) -> float:
+        return float(tmap.slowdown(np.array([float(t)]))[0][0])
+
+    def keyed(track: dict[str, Any]) -> None:
+        for key in track.get("keys", []):
+            k = k_at(key["t"])
+            for slope in ("in_deg_s", "out_deg_s"):
+                if slope in key:
+                    key[slope] = key[slope] / k
+            key["t"] = new_t(key["t"])
+        for span in track.get("spans", []):
+            span["from"], span["to"] = new_t(span["from"]), new_t(span["to"])
+
+    for section in ("tracks", "weights"):
+        for track in out.get(section, {}).values():
+            keyed(track)
+    if isinstance(out.get("effector"), dict):
+        keyed(out["effector"])
+    if "duration_s" in out:
+        out["duration_s"] = new_t(out["duration_s"])
+    return out

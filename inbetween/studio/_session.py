@@ -26,12 +26,10 @@ import shutil
 import tempfile
 import threading
 import tomllib
-import wave
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
 import orjson
 from tomlkit.exceptions import TOMLKitError
@@ -39,15 +37,16 @@ from tomlkit.exceptions import TOMLKitError
 from inbetween.drivers.sim import SimConfig, check_result, plot_trajectory, simulate
 from inbetween.fit import retime_to_servos
 from inbetween.models import builtin_arms, load_arm
-from inbetween.models.loader import home_qpos
-from inbetween.models.visual import geom_rgba, visual_geoms
+from inbetween.models.visual import ArmBodies
 from inbetween.planner import Arm, Clip, PlannerError, check_limits, clip_motion, plan
 from inbetween.planner import plan_retimed as planner_plan_retimed
-from inbetween.planner.clipfile import clip_from_data, read_text
+from inbetween.planner.clipfile import clip_from_data, read_text, retimed_clip_data
 from inbetween.planner.keycurves import key_marks
 from inbetween.planner.trajectory import Trajectory
 
 from . import _clipdoc
+from ._audio import AUDIO_TYPES, wav_peaks
+from ._errors import StudioError
 
 __all__ = ["MAX_SAMPLES", "Session", "StudioConfig", "StudioError", "dumps"]
 
@@ -55,28 +54,10 @@ __all__ = ["MAX_SAMPLES", "Session", "StudioConfig", "StudioError", "dumps"]
 MAX_SAMPLES = 2000
 _UNDO_DEPTH = 500
 #: sound files the studio serves, by extension → MIME type
-AUDIO_TYPES = {".wav": "audio/wav", ".mp3": "audio/mpeg", ".ogg": "audio/ogg",
-               ".oga": "audio/ogg", ".opus": "audio/ogg", ".flac": "audio/flac",
-               ".m4a": "audio/mp4", ".aac": "audio/aac", ".webm": "audio/webm"}
 _NEW_CLIP_S = 2.0  # the length of a new clip keyed at home
 #: what the reader says of a clip's shape (400) rather than of its values (409)
 _SHAPE_WORDS = (": expected ", "unknown field", "missing field", "a compact key is",
                 "needs a non-empty list")
-
-
-class StudioError(PlannerError):
-    """A request the session refuses: ``status`` is the HTTP status (400 malformed, 404
-    missing, 409 refused edit, 415 unsupported audio), the message one line (a
-    ``PlannerError``, so that the command line prints one at start-up as one line).
-
-    Args:
-        message: one line saying what and why.
-        status: the HTTP status that goes with it.
-    """
-
-    def __init__(self, message: str, status: int = 400) -> None:
-        super().__init__(message)
-        self.status = status
 
 
 @dataclass(frozen=True)
@@ -144,64 +125,15 @@ def dumps(obj: Any) -> bytes:
     return orjson.dumps(obj, default=_plain, option=orjson.OPT_SERIALIZE_NUMPY)
 
 
-class _Kinematics:
-    """The arm's MJCF for body poses: MuJoCo's ``mj_kinematics`` per sample, every joint the
-    trajectory does not move held at the home pose (as the simulator holds them)."""
+#: Decimals of each geometry field in the page's JSON.
+_GEOM_DIGITS = {"size": 6, "pos": 6, "quat_wxyz": 6, "rgba": 4, "vertices": 6}
 
-    def __init__(self, arm: Arm) -> None:
-        if arm.mjcf_path is None:
-            raise StudioError(f"arm {arm.name} has no MJCF: the studio needs one to draw it")
-        self.model = m = mujoco.MjModel.from_xml_path(arm.mjcf_path)
-        self.data = mujoco.MjData(m)
-        home = home_qpos(m)
-        adr = []
-        for name, q in zip(arm.joint_names, arm.home, strict=True):
-            j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
-            adr.append(int(m.jnt_qposadr[j]))
-            home[adr[-1]] = q
-        self.home, self.adr = home, np.array(adr)
-        self.geoms = visual_geoms(m)
-        self.bodies = sorted({int(m.geom_bodyid[g]) for g in self.geoms})
-        self.body_names = [m.body(b).name or f"body{b}" for b in self.bodies]
 
-    def poses(self, q: np.ndarray) -> np.ndarray:
-        """``(n, n_bodies, 7)`` world_from_body as x, y, z (m), qw, qx, qy, qz for joint
-        angles ``q (n, n_joints)`` rad in the arm's order."""
-        m, d = self.model, self.data
-        n = q.shape[0]
-        qpos = np.tile(self.home, (n, 1))
-        qpos[:, self.adr] = q
-        xpos, xquat = np.empty((n, m.nbody, 3)), np.empty((n, m.nbody, 4))
-        qp, xp, xq, kinematics = d.qpos, d.xpos, d.xquat, mujoco.mj_kinematics  # views
-        for i in range(n):
-            qp[:] = qpos[i]
-            kinematics(m, d)
-            xpos[i] = xp
-            xquat[i] = xq
-        return np.concatenate([xpos[:, self.bodies], xquat[:, self.bodies]], axis=2)
-
-    def geometry(self) -> dict[str, Any]:
-        """The visual geoms in their bodies' frames (the contract's ``Geometry``)."""
-        m = self.model
-        geoms = []
-        for g in self.geoms:
-            kind = mujoco.mjtGeom(int(m.geom_type[g])).name.removeprefix("mjGEOM_").lower()
-            if kind not in ("box", "sphere", "capsule", "cylinder", "ellipsoid", "plane",
-                            "mesh"):
-                continue  # a height field or an SDF: nothing the page can draw
-            b = int(m.geom_bodyid[g])
-            item = {"body": self.body_names[self.bodies.index(b)], "name": m.geom(g).name,
-                    "type": kind, "size": _rounded(m.geom_size[g], 6),
-                    "pos": _rounded(m.geom_pos[g], 6), "quat_wxyz": _rounded(m.geom_quat[g], 6),
-                    "rgba": _rounded(geom_rgba(m, g), 4)}
-            if kind == "mesh":
-                mesh = int(m.geom_dataid[g])
-                v0, nv = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
-                f0, nf = m.mesh_faceadr[mesh], m.mesh_facenum[mesh]
-                item["vertices"] = _rounded(m.mesh_vert[v0:v0 + nv], 6)
-                item["faces"] = np.asarray(m.mesh_face[f0:f0 + nf], dtype=np.int64)
-            geoms.append(item)
-        return {"bodies": list(self.body_names), "geoms": geoms}
+def _geometry(bodies: ArmBodies) -> dict[str, Any]:
+    """The visual geoms in their bodies' frames (the contract's ``Geometry``)."""
+    geoms = [{k: _rounded(v, _GEOM_DIGITS[k]) if k in _GEOM_DIGITS else v for k, v in g.items()}
+             for g in bodies.geom_records()]
+    return {"bodies": list(bodies.body_names), "geoms": geoms}
 
 
 def _stat(path: Path) -> tuple[int, int] | None:
@@ -229,7 +161,7 @@ class _Planned:
     joint angles (rad, ``(n, n_joints)``) its body poses are computed from, by MuJoCo's
     kinematics, the first time they are asked for (an edit's answer goes without them)."""
 
-    def __init__(self, data: dict[str, Any], q_rad: np.ndarray, kin: _Kinematics) -> None:
+    def __init__(self, data: dict[str, Any], q_rad: np.ndarray, kin: ArmBodies) -> None:
         self.data, self._q, self._kin = data, q_rad, kin
         self._poses: np.ndarray | None = None
         self._json: dict[bool, bytes] = {}
@@ -280,7 +212,9 @@ class Session:
         else:
             self.arm = self._load_arm(None, None)
             data = self._new_clip_data(self.arm)
-        self._kin = _Kinematics(self.arm)
+        if self.arm.mjcf_path is None:
+            raise StudioError(f"arm {self.arm.name} has no MJCF: the studio needs one to draw it")
+        self._kin = ArmBodies(self.arm)
         self._geometry_json: bytes | None = None
         self.data, self.clip, self._plan = self._accept(data)
         self.saved = data
@@ -476,7 +410,7 @@ class Session:
     def geometry_json(self) -> bytes:
         """The arm's visual geoms (the contract's ``Geometry``) as JSON, built once."""
         if self._geometry_json is None:
-            self._geometry_json = dumps(self._kin.geometry())
+            self._geometry_json = dumps(_geometry(self._kin))
         return self._geometry_json
 
     def trajectory(self) -> tuple[Clip, Trajectory]:
@@ -657,7 +591,7 @@ class Session:
             return {"stretched": [], "summary": [*summary, "nothing to retime: the clip is "
                                                  "within the servos' limits"]}
         tmap = timing.time_map
-        new = _retimed_data(data, tmap)
+        new = retimed_clip_data(data, tmap)
         with self.lock:
             if self.version != version:
                 raise StudioError("retime: the clip changed while it was being retimed; "
@@ -708,51 +642,9 @@ class Session:
         return path
 
     def audio_peaks(self, bins: int) -> dict[str, Any]:
-        """Min/max peaks of the clip's WAV in ``bins`` equal spans of time.
-
-        Returns:
-            ``{duration_s, peaks: [[min, max] per bin]}``, samples scaled to [-1, 1], every
-            channel together.
-        """
-        path = self.audio_path()
-        if path.suffix.lower() != ".wav":
-            raise StudioError(f"audio {path.name}: peaks are read from WAV files only (the "
-                              f"standard library's wave module); convert it to .wav", 415)
-        try:
-            with wave.open(str(path), "rb") as w:
-                width, channels, rate = w.getsampwidth(), w.getnchannels(), w.getframerate()
-                frames = w.readframes(w.getnframes())
-        except (wave.Error, EOFError, OSError) as e:
-            raise StudioError(f"audio {path.name}: cannot read the WAV: {e}", 415) from None
-        samples = _pcm(frames, width).reshape(-1, channels) if frames else np.zeros((0, 1))
-        n = samples.shape[0]
-        duration = n / rate if rate else 0.0
-        edges = np.linspace(0, n, bins + 1).astype(int)
-        peaks = []
-        lo, hi = samples.min(axis=1) if n else samples, samples.max(axis=1) if n else samples
-        for a, b in zip(edges[:-1], edges[1:]):
-            if b > a:
-                peaks.append([round(float(lo[a:b].min()), 4), round(float(hi[a:b].max()), 4)])
-            else:
-                peaks.append([0.0, 0.0])
-        return {"duration_s": duration, "peaks": peaks}
-
-
-def _pcm(frames: bytes, width: int) -> np.ndarray:
-    """PCM bytes as floats in [-1, 1] (8-bit unsigned; 16, 24, 32-bit signed)."""
-    if width == 1:
-        return (np.frombuffer(frames, dtype=np.uint8).astype(float) - 128.0) / 128.0
-    if width == 2:
-        return np.frombuffer(frames, dtype="<i2").astype(float) / 32768.0
-    if width == 3:
-        b = np.frombuffer(frames, dtype=np.uint8).reshape(-1, 3).astype(np.int32)
-        v = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
-        v = np.where(v >= 1 << 23, v - (1 << 24), v)
-        return v.astype(float) / float(1 << 23)
-    if width == 4:
-        return np.frombuffer(frames, dtype="<i4").astype(float) / float(1 << 31)
-    raise StudioError(f"audio: {8 * width}-bit samples are not PCM the studio reads", 415)
-
+        """Min/max peaks of the clip's WAV in ``bins`` equal spans of time
+        (:func:`._audio.wav_peaks`)."""
+        return wav_peaks(self.audio_path(), bins)
 
 def _without_nulls(value: Any) -> Any:
     """JSON's ``null`` as a field left out (TOML has no null): ``{"ease": null}`` is no ease."""
@@ -761,34 +653,3 @@ def _without_nulls(value: Any) -> Any:
     if isinstance(value, list):
         return [_without_nulls(v) for v in value]
     return value
-
-
-def _retimed_data(data: dict, tmap) -> dict:
-    """``data`` with every key time (joint, weight and effector keys, spans, the duration)
-    moved by the time map, and Bezier/Hermite slopes divided by the slow-down there."""
-    out = json.loads(json.dumps(data))
-
-    def new_t(t: float) -> float:
-        return round(float(tmap.new_from_authored(float(t))), 4)
-
-    def k_at(t: float) -> float:
-        return float(tmap.slowdown(np.array([float(t)]))[0][0])
-
-    def keyed(track: dict) -> None:
-        for key in track.get("keys", []):
-            k = k_at(key["t"])
-            for slope in ("in_deg_s", "out_deg_s"):
-                if slope in key:
-                    key[slope] = key[slope] / k
-            key["t"] = new_t(key["t"])
-        for span in track.get("spans", []):
-            span["from"], span["to"] = new_t(span["from"]), new_t(span["to"])
-
-    for section in ("tracks", "weights"):
-        for track in out.get(section, {}).values():
-            keyed(track)
-    if isinstance(out.get("effector"), dict):
-        keyed(out["effector"])
-    if "duration_s" in out:
-        out["duration_s"] = new_t(out["duration_s"])
-    return out

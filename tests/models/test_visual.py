@@ -4,9 +4,11 @@ inline MJCF whose every geom states the case it covers."""
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 import pytest
 
-from inbetween.models.visual import geom_rgba, is_visual, visual_geoms
+from inbetween.models import load_arm
+from inbetween.models.visual import ArmBodies, geom_rgba, is_visual, visual_geoms
 
 MJCF = """
 <mujoco>
@@ -51,3 +53,21 @@ def test_groups_three_and_up_and_clear_geoms_are_not_visual(model) -> None:
         ["own", "by_material", "own_over_material", "group2"]
     assert not is_visual(model, _id(model, "collision_only"))
     assert not is_visual(model, _id(model, "clear"))
+
+
+def test_arm_bodies_pose_the_drawn_bodies_by_the_joint_angles() -> None:
+    """desk6's first joint (yaw about the world z axis through the origin) turns the bodies
+    above it: each keeps its height and its distance from the axis, and some move; the
+    quaternions stay unit."""
+    arm = load_arm("desk6")
+    bodies = ArmBodies(arm)
+    q = np.zeros((2, len(arm.joint_names)))
+    q[1, 0] = np.pi / 2
+    poses = bodies.poses(q)
+    assert poses.shape == (2, len(bodies.bodies), 7)
+    np.testing.assert_allclose(np.linalg.norm(poses[..., 3:], axis=-1), 1.0, atol=1e-9)
+    radius = np.linalg.norm(poses[:, :, :2], axis=-1)
+    np.testing.assert_allclose(radius[0], radius[1], atol=1e-9)   # a turn about the z axis
+    np.testing.assert_allclose(poses[0, :, 2], poses[1, :, 2], atol=1e-9)
+    assert np.any(np.abs(poses[0, :, :2] - poses[1, :, :2]) > 1e-3)
+    assert {g["body"] for g in bodies.geom_records()} <= set(bodies.body_names)

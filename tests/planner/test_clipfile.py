@@ -3,6 +3,7 @@ place, round trips. What a Clip itself refuses is tested in test_keyframes.py.""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import pytest
@@ -10,9 +11,16 @@ from clip_rig import REACH_LOOK, reach_look_clip
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from inbetween.planner.clipfile import dumps_clip, load_clip, loads_clip, save_clip
+from inbetween.planner.clipfile import (
+    dumps_clip,
+    load_clip,
+    loads_clip,
+    retimed_clip_data,
+    save_clip,
+)
 from inbetween.planner.errors import PlannerError
 from inbetween.planner.keyframes import Clip, EaseSpan, EffectorKey, EffectorTrack, Key, Track
+from inbetween.planner.timing import TimeMap
 
 FULL = """
 arm = "desk6"
@@ -198,3 +206,24 @@ def test_audio_fields_round_trip_and_are_checked(tmp_path):
         loads_clip(text.replace("-0.25", '"soon"'))
     with pytest.raises(PlannerError, match="audio: must name a sound file"):
         loads_clip(text.replace('"sounds/show.wav"', '""'))
+
+
+def test_retimed_clip_data_moves_every_time_and_scales_the_slopes() -> None:
+    """A uniform slow-down by 2 from t = 0: every time doubles and every slope halves (the
+    same angle change over twice the time); the data given is left as it was."""
+    data = {"arm": "desk6", "duration_s": 3.0,
+            "tracks": {"a": {"keys": [{"t": 0.0, "deg": 0.0},
+                                      {"t": 1.0, "deg": 10.0, "mode": "hermite",
+                                       "in_deg_s": 4.0, "out_deg_s": -6.0}],
+                             "spans": [{"from": 0.0, "to": 1.0, "ease": "sine_in_out"}]}},
+            "weights": {"reach": {"keys": [{"t": 1.5, "w": 1.0}]}},
+            "effector": {"keys": [{"t": 2.5, "xyz_m": [0.2, 0.0, 0.1]}]}}
+    before = copy.deepcopy(data)
+    out = retimed_clip_data(data, TimeMap.uniform(0.0, 3.0, 2.0))
+    assert data == before
+    keys = out["tracks"]["a"]["keys"]
+    assert [k["t"] for k in keys] == [0.0, 2.0]
+    assert (keys[1]["in_deg_s"], keys[1]["out_deg_s"]) == (2.0, -3.0)
+    assert out["tracks"]["a"]["spans"] == [{"from": 0.0, "to": 2.0, "ease": "sine_in_out"}]
+    assert out["weights"]["reach"]["keys"][0]["t"] == 3.0
+    assert out["effector"]["keys"][0]["t"] == 5.0 and out["duration_s"] == 6.0
