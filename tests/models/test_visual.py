@@ -62,6 +62,7 @@ def test_arm_bodies_pose_the_drawn_bodies_by_the_joint_angles() -> None:
     arm = load_arm("desk6")
     bodies = ArmBodies(arm)
     q = np.zeros((2, len(arm.joint_names)))
+    q[:, 1] = 0.8          # the shoulder leans the arm out of the yaw axis
     q[1, 0] = np.pi / 2
     poses = bodies.poses(q)
     assert poses.shape == (2, len(bodies.bodies), 7)
