@@ -27,8 +27,8 @@ import numpy as np
 import pytest
 
 import inbetween
-from inbetween.interchange._gltf_mesh import _rgba
 from inbetween.models.loader import home_qpos
+from inbetween.models.visual import geom_rgba
 
 ROOT = Path(__file__).resolve().parents[3]
 STATIC = ROOT / "inbetween" / "studio" / "static"
@@ -53,7 +53,7 @@ def geometry_json(m: mujoco.MjModel) -> dict:
     bodies = [m.body(b).name or f"body{b}" for b in range(m.nbody)]
     geoms = []
     for g in range(m.ngeom):
-        rgba = _rgba(m, g)
+        rgba = geom_rgba(m, g)
         kind = _TYPES.get(int(m.geom_type[g]))
         if m.geom_group[g] >= 3 or rgba[3] <= 0 or kind is None:
             continue
