@@ -60,10 +60,11 @@ from inbetween.planner.keyframes import (
 )
 
 if TYPE_CHECKING:
+    from inbetween.planner.arm import Arm
     from inbetween.planner.timing import TimeMap
 
 __all__ = ["clip_from_data", "dumps_clip", "load_clip", "loads_clip", "read_text", "read_toml",
-           "retimed_clip_data", "save_clip"]
+           "home_clip_data", "keyed_pose_data", "retimed_clip_data", "save_clip"]
 
 _CLIP_FIELDS = {"arm", "ee", "fps", "duration_s", "loop", "mode", "tracks", "effector", "name",
                 "poses", "weights", "audio", "audio_offset_s"}
@@ -484,3 +485,57 @@ def retimed_clip_data(data: dict[str, Any], tmap: TimeMap) -> dict[str, Any]:
     if "duration_s" in out:
         out["duration_s"] = new_t(out["duration_s"])
     return out
+
+
+def _clamped_deg(arm: Arm, j: int, q_rad: float, digits: int) -> float:
+    """Joint ``j``'s angle ``q_rad`` in degrees, rounded to ``digits``, within its limits."""
+    deg = round(math.degrees(float(q_rad)), digits)
+    return min(max(deg, math.degrees(arm.lower[j])), math.degrees(arm.upper[j]))
+
+
+def home_clip_data(arm: Arm, arm_name: str, *, ee: str | None = None, fps: int = 100,
+                   duration_s: float = 2.0) -> dict[str, Any]:
+    """A clip file's data keyed at ``arm``'s home pose: one key at 0 s on every joint
+    (degrees, within the limits), ``duration_s`` long; ``arm_name`` is what the file names."""
+    tracks = {joint: {"keys": [{"t": 0.0, "deg": _clamped_deg(arm, j, arm.home[j], 6)}]}
+              for j, joint in enumerate(arm.joint_names)}
+    data: dict[str, Any] = {"arm": arm_name, "fps": fps, "duration_s": duration_s,
+                            "tracks": tracks}
+    if ee is not None:
+        data["ee"] = ee
+    return data
+
+
+def keyed_pose_data(data: dict[str, Any], clip: Clip, arm: Arm, t_s: float,
+                    q_rad: np.ndarray) -> tuple[dict[str, Any], tuple[str, ...]]:
+    """A clip file's data (``clip`` read from it) with the pose ``q_rad`` (rad,
+    ``(n_joints,)``, ``arm``'s order) keyed at ``t_s``, s, on every joint track: degrees
+    rounded to 1e-3 within the limits; a new track where a joint has none; a key within half
+    a frame of ``t_s`` is replaced; the duration stretched to ``t_s``. Joints the effector
+    track or a pose blend moves are left out. ``data`` is not changed.
+
+    Returns:
+        ``(new data, the joints keyed)`` (no joints: nothing could be keyed).
+    """
+    out = copy.deepcopy(data)
+    skip = set(clip.blended_joints)
+    if clip.effector is not None and arm.chain is not None:
+        skip |= set(arm.chain.joint_names)
+    half = 0.5 / clip.fps
+    tracks = out.setdefault("tracks", {})
+    keyed = []
+    for j, joint in enumerate(arm.joint_names):
+        if joint in skip:
+            continue
+        deg = _clamped_deg(arm, j, q_rad[j], 3)
+        keys = tracks.setdefault(joint, {"keys": []}).setdefault("keys", [])
+        near = [k for k in keys if abs(float(k["t"]) - t_s) <= half]
+        if near:
+            near[0]["deg"] = deg
+        else:
+            keys.append({"t": round(float(t_s), 4), "deg": deg})
+            keys.sort(key=lambda k: float(k["t"]))
+        keyed.append(joint)
+    if keyed and "duration_s" in out and t_s > float(out["duration_s"]):
+        out["duration_s"] = round(float(t_s), 4)
+    return out, tuple(keyed)

@@ -40,7 +40,13 @@ from inbetween.models import builtin_arms, load_arm
 from inbetween.models.visual import ArmBodies
 from inbetween.planner import Arm, Clip, PlannerError, check_limits, clip_motion, plan
 from inbetween.planner import plan_retimed as planner_plan_retimed
-from inbetween.planner.clipfile import clip_from_data, read_text, retimed_clip_data
+from inbetween.planner.clipfile import (
+    clip_from_data,
+    home_clip_data,
+    keyed_pose_data,
+    read_text,
+    retimed_clip_data,
+)
 from inbetween.planner.keycurves import key_marks
 from inbetween.planner.trajectory import Trajectory
 
@@ -211,7 +217,8 @@ class Session:
             self.arm = self._load_arm(clip_from_data(data, str(path), path.stem), path)
         else:
             self.arm = self._load_arm(None, None)
-            data = self._new_clip_data(self.arm)
+            data = home_clip_data(self.arm, config.arm or "desk6", ee=config.ee,
+                                  duration_s=_NEW_CLIP_S)
         if self.arm.mjcf_path is None:
             raise StudioError(f"arm {self.arm.name} has no MJCF: the studio needs one to draw it")
         self._kin = ArmBodies(self.arm)
@@ -245,19 +252,6 @@ class Session:
             return load_arm(clip.arm, ee=cfg.ee or clip.ee, relative_to=path.parent)
         except PlannerError as e:
             raise PlannerError(f"{path}: {e}") from None
-
-    def _new_clip_data(self, arm: Arm) -> dict:
-        """A clip keyed at home: one key at 0 s on every joint, two seconds long."""
-        name = self.config.arm or "desk6"
-        tracks = {}
-        for j, joint in enumerate(arm.joint_names):
-            deg = round(math.degrees(float(arm.home[j])), 6)
-            deg = min(max(deg, math.degrees(arm.lower[j])), math.degrees(arm.upper[j]))
-            tracks[joint] = {"keys": [{"t": 0.0, "deg": deg}]}
-        data = {"arm": name, "fps": 100, "duration_s": _NEW_CLIP_S, "tracks": tracks}
-        if self.config.ee is not None:
-            data["ee"] = self.config.ee
-        return data
 
     # -- accepting an edit -----------------------------------------------------------------
 
@@ -520,32 +514,10 @@ class Session:
                 and math.isfinite(t_s) and t_s >= 0):
             raise StudioError(f"t_s must be a number of seconds >= 0, got {t_s!r}")
         with self.lock:
-            clip, data = self.clip, json.loads(json.dumps(self.data))
-            skip = set(clip.blended_joints)
-            if clip.effector is not None and self.arm.chain is not None:
-                skip |= set(self.arm.chain.joint_names)
-            half = 0.5 / clip.fps
-            tracks = data.setdefault("tracks", {})
-            keyed = []
-            for j, joint in enumerate(self.arm.joint_names):
-                if joint in skip:
-                    continue
-                deg = round(math.degrees(float(q_rad[j])), 3)
-                deg = min(max(deg, math.degrees(self.arm.lower[j])),
-                          math.degrees(self.arm.upper[j]))
-                keys = tracks.setdefault(joint, {"keys": []}).setdefault("keys", [])
-                near = [k for k in keys if abs(float(k["t"]) - t_s) <= half]
-                if near:
-                    near[0]["deg"] = deg
-                else:
-                    keys.append({"t": round(float(t_s), 4), "deg": deg})
-                    keys.sort(key=lambda k: float(k["t"]))
-                keyed.append(joint)
+            data, keyed = keyed_pose_data(self.data, self.clip, self.arm, t_s, q_rad)
             if not keyed:
                 raise StudioError("capture: every joint is moved by the effector track or a "
                                   "pose blend; there is no joint track to key", 409)
-            if "duration_s" in data and t_s > float(data["duration_s"]):
-                data["duration_s"] = round(float(t_s), 4)
             self.edit(data, message)
 
     # -- simulate, retime, export ----------------------------------------------------------

@@ -6,13 +6,18 @@ from __future__ import annotations
 import copy
 import math
 
+import numpy as np
 import pytest
 from clip_rig import REACH_LOOK, reach_look_clip
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from inbetween.planner.arm import Arm
 from inbetween.planner.clipfile import (
+    clip_from_data,
     dumps_clip,
+    home_clip_data,
+    keyed_pose_data,
     load_clip,
     loads_clip,
     retimed_clip_data,
@@ -227,3 +232,33 @@ def test_retimed_clip_data_moves_every_time_and_scales_the_slopes() -> None:
     assert out["tracks"]["a"]["spans"] == [{"from": 0.0, "to": 2.0, "ease": "sine_in_out"}]
     assert out["weights"]["reach"]["keys"][0]["t"] == 3.0
     assert out["effector"]["keys"][0]["t"] == 5.0 and out["duration_s"] == 6.0
+
+
+def _two_joints() -> Arm:
+    return Arm.from_limits("two", ["a", "b"], [-1.0, -1.0], [1.0, 1.0], home=[0.5, 2.0])
+
+
+def test_home_clip_data_keys_the_home_pose_within_the_limits_and_reads_back() -> None:
+    arm = _two_joints()
+    data = home_clip_data(arm, "two", ee="tool", duration_s=2.0)
+    assert data == {"arm": "two", "fps": 100, "duration_s": 2.0, "ee": "tool",
+                    "tracks": {"a": {"keys": [{"t": 0.0, "deg": round(math.degrees(0.5), 6)}]},
+                               "b": {"keys": [{"t": 0.0, "deg": math.degrees(1.0)}]}}}
+    assert clip_from_data(data).duration_s == 2.0
+
+
+def test_keyed_pose_data_replaces_a_key_within_half_a_frame_and_adds_one_elsewhere() -> None:
+    arm = _two_joints()
+    data = {"arm": "two", "fps": 10, "duration_s": 1.0,
+            "tracks": {"a": {"keys": [{"t": 0.0, "deg": 0.0}, {"t": 1.0, "deg": 5.0}]}}}
+    before = copy.deepcopy(data)
+    clip = clip_from_data(data)
+    out, keyed = keyed_pose_data(data, clip, arm, 1.04, np.array([0.1, -3.0]))
+    assert data == before and keyed == ("a", "b")
+    assert out["tracks"]["a"]["keys"] == [{"t": 0.0, "deg": 0.0},
+                                          {"t": 1.0, "deg": round(math.degrees(0.1), 3)}]
+    assert out["tracks"]["b"]["keys"] == [{"t": 1.04, "deg": -math.degrees(1.0)}]  # clamped
+    assert out["duration_s"] == 1.04
+    out, _ = keyed_pose_data(data, clip, arm, 0.5, np.zeros(2))
+    assert [k["t"] for k in out["tracks"]["a"]["keys"]] == [0.0, 0.5, 1.0]
+    assert out["duration_s"] == 1.0
