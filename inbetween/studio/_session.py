@@ -31,7 +31,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import orjson
 from tomlkit.exceptions import TOMLKitError
 
 from inbetween.drivers.sim import SimConfig, check_result, plot_trajectory, simulate
@@ -53,13 +52,11 @@ from inbetween.planner.trajectory import Trajectory
 from . import _clipdoc
 from ._audio import AUDIO_TYPES, wav_peaks
 from ._errors import StudioError
+from ._json import MAX_SAMPLES, decimate, deg_list, dumps, rounded
 
 __all__ = ["MAX_SAMPLES", "Session", "StudioConfig", "StudioError", "dumps"]
 
-#: the most samples the page is sent of a plan or a simulation (decimated beyond)
-MAX_SAMPLES = 2000
 _UNDO_DEPTH = 500
-#: sound files the studio serves, by extension → MIME type
 _NEW_CLIP_S = 2.0  # the length of a new clip keyed at home
 #: what the reader says of a clip's shape (400) rather than of its values (409)
 _SHAPE_WORDS = (": expected ", "unknown field", "missing field", "a compact key is",
@@ -100,44 +97,13 @@ class StudioConfig:
     max_outage_s: float = 0.1
 
 
-def _deg(x: np.ndarray) -> list[float | None]:
-    """Radians → degrees as a list, ``None`` where infinite (unlimited or unknown)."""
-    return [None if not math.isfinite(v) else round(math.degrees(v), 6) for v in x.tolist()]
-
-
-def _decimate(n: int) -> np.ndarray:
-    """Indices of at most :data:`MAX_SAMPLES` samples of ``n``, both ends kept."""
-    if n <= MAX_SAMPLES:
-        return np.arange(n)
-    return np.unique(np.round(np.linspace(0, n - 1, MAX_SAMPLES)).astype(int))
-
-
-def _rounded(a: np.ndarray, digits: int) -> np.ndarray:
-    """``a`` as float64 rounded to ``digits`` decimals (short numbers in the JSON)."""
-    return np.round(np.asarray(a, dtype=float), digits)
-
-
-def _plain(obj: Any) -> Any:
-    """What orjson does not write itself: a strided numpy array, a numpy scalar."""
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"cannot write {type(obj).__name__} as JSON")
-
-
-def dumps(obj: Any) -> bytes:
-    """``obj`` as compact JSON bytes; numpy arrays are written as (nested) lists."""
-    return orjson.dumps(obj, default=_plain, option=orjson.OPT_SERIALIZE_NUMPY)
-
-
 #: Decimals of each geometry field in the page's JSON.
 _GEOM_DIGITS = {"size": 6, "pos": 6, "quat_wxyz": 6, "rgba": 4, "vertices": 6}
 
 
 def _geometry(bodies: ArmBodies) -> dict[str, Any]:
     """The visual geoms in their bodies' frames (the contract's ``Geometry``)."""
-    geoms = [{k: _rounded(v, _GEOM_DIGITS[k]) if k in _GEOM_DIGITS else v for k, v in g.items()}
+    geoms = [{k: rounded(v, _GEOM_DIGITS[k]) if k in _GEOM_DIGITS else v for k, v in g.items()}
              for g in bodies.geom_records()]
     return {"bodies": list(bodies.body_names), "geoms": geoms}
 
@@ -155,10 +121,10 @@ def arm_data(arm: Arm) -> dict[str, Any]:
     return {
         "name": arm.name, "joint_names": list(arm.joint_names),
         "chain_joints": list(arm.chain.joint_names) if arm.chain is not None else [],
-        "ee": arm.ee, "lower_deg": _deg(arm.lower), "upper_deg": _deg(arm.upper),
-        "velocity_limit_deg_s": _deg(arm.velocity_limit),
-        "acceleration_limit_deg_s2": _deg(arm.acceleration_limit),
-        "home_deg": _deg(arm.home), "servo_driven": [bool(x) for x in arm.servo_driven],
+        "ee": arm.ee, "lower_deg": deg_list(arm.lower), "upper_deg": deg_list(arm.upper),
+        "velocity_limit_deg_s": deg_list(arm.velocity_limit),
+        "acceleration_limit_deg_s2": deg_list(arm.acceleration_limit),
+        "home_deg": deg_list(arm.home), "servo_driven": [bool(x) for x in arm.servo_driven],
     }
 
 
@@ -177,7 +143,7 @@ class _Planned:
         """``(n, n_bodies, 7)`` world_from_body: x, y, z (m), qw, qx, qy, qz, rounded to 1e-4."""
         with self._lock:
             if self._poses is None:
-                self._poses = _rounded(self._kin.poses(self._q), 4)
+                self._poses = rounded(self._kin.poses(self._q), 4)
             return self._poses
 
     def json(self, body_poses: bool) -> bytes:
@@ -285,7 +251,7 @@ class Session:
         traj = plan(clip, arm, motion=motion)
         report = check_limits(motion.sample, arm, t_start_s=0.0,
                               t_end_s=max(motion.duration_s, 1e-3))
-        idx = _decimate(traj.t.shape[0])
+        idx = decimate(traj.t.shape[0])
         t, q = traj.t[idx], traj.q[idx]
         chain = arm.chain
         ee = (chain.fk(q[:, :chain.n_joints])[:, :3, 3] if chain is not None
@@ -300,10 +266,10 @@ class Session:
                                "worst": v.value * scale, "limit": v.limit * scale,
                                "message": v.message()})
         return _Planned({
-            "t_s": _rounded(t, 5), "q_deg": _rounded(np.degrees(q), 3),
-            "qd_deg_s": _rounded(np.degrees(traj.qd[idx]), 2),
-            "qdd_deg_s2": _rounded(np.degrees(traj.qdd[idx]), 1),
-            "ee_path_m": _rounded(ee, 4), "key_ee_m": key_ee, "violations": violations,
+            "t_s": rounded(t, 5), "q_deg": rounded(np.degrees(q), 3),
+            "qd_deg_s": rounded(np.degrees(traj.qd[idx]), 2),
+            "qdd_deg_s2": rounded(np.degrees(traj.qdd[idx]), 1),
+            "ee_path_m": rounded(ee, 4), "key_ee_m": key_ee, "violations": violations,
             "body_names": list(self._kin.body_names),
             "duration_s": float(traj.duration),
         }, q, self._kin)
@@ -527,12 +493,12 @@ class Session:
         _, traj = self.trajectory()
         result = simulate(self.arm, traj)
         report = check_result(result, SimConfig(), self.arm.name)
-        idx = _decimate(result.times_s.shape[0])
+        idx = decimate(result.times_s.shape[0])
         return {"report": report.to_dict(),
-                "sim": {"t_s": _rounded(result.times_s[idx], 5),
+                "sim": {"t_s": rounded(result.times_s[idx], 5),
                         "joint_names": list(result.joint_names),
-                        "q_deg": _rounded(np.degrees(result.q[idx]), 4),
-                        "q_cmd_deg": _rounded(np.degrees(result.q_cmd[idx]), 4)}}
+                        "q_deg": rounded(np.degrees(result.q[idx]), 4),
+                        "q_cmd_deg": rounded(np.degrees(result.q_cmd[idx]), 4)}}
 
     def retime(self, mode: Any) -> dict[str, Any]:
         """Retime the clip to the servos (``local``, ``uniform``: the kinematic limits;
