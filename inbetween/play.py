@@ -15,11 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TextIO
 
-from inbetween.drivers.dynamixel import (
-    DriverConfig,
-    DynamixelArm,
-    ScanResult,
-)
+from inbetween.drivers.bus import DriverConfig, ScanResult, arm_on_bus
 from inbetween.drivers.stream import StreamConfig, StreamProgress, StreamSummary, stream
 from inbetween.drivers.virtual import virtual_serial
 from inbetween.models import HardwareMap
@@ -74,7 +70,7 @@ def play(trajectory: Trajectory, hardware: HardwareMap, arm: Arm, *, port: str |
     cfg = driver_config or DriverConfig()
     target = virtual_serial(hardware, arm, baud=cfg.baud, sim=sim) if port == "virtual" else port
     name = port if isinstance(port, str) else "serial"
-    drv = DynamixelArm.from_hardware_map(hardware, arm, target, cfg, clock=clock, sleep=sleep)
+    drv = arm_on_bus(hardware, arm, target, cfg, clock=clock, sleep=sleep)
     with drv:
         found = drv.scan()
         if not found.ok:
