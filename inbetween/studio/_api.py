@@ -24,8 +24,8 @@ from inbetween.planner import PlannerError
 from ._live import ArmLink
 from ._session import AUDIO_TYPES, Session, StudioError, dumps
 
-__all__ = ["NUMBER", "Response", "Studio", "arm_link", "check_fields", "handle", "live_pose",
-           "start_play"]
+__all__ = ["NUMBER", "ROUTES", "Response", "Route", "Studio", "arm_link", "check_fields",
+           "handle", "live_pose", "start_play"]
 
 _MAX_BINS = 100_000
 _MAX_SPEED = 4.0
@@ -154,49 +154,43 @@ def arm_link(studio: Studio) -> ArmLink:
 # -- the endpoints -----------------------------------------------------------------------------
 
 
-def _get_state(studio: Studio, query: dict, raw: bytes) -> Response:
+def _get_state(studio: Studio, query: dict, body: dict) -> Response:
     return _state(studio)
 
 
-def _get_geometry(studio: Studio, query: dict, raw: bytes) -> Response:
+def _get_geometry(studio: Studio, query: dict, body: dict) -> Response:
     return Response(200, studio.session.geometry_json())
 
 
-def _post_clip(studio: Studio, query: dict, raw: bytes) -> Response:
-    body = _body(raw, {"clip": (dict,), "body_poses": (bool,)}, ("clip",))
+def _post_clip(studio: Studio, query: dict, body: dict) -> Response:
     return _edit(studio, lambda: studio.session.edit(body["clip"]),
                  body.get("body_poses", True))
 
 
-def _post_preview(studio: Studio, query: dict, raw: bytes) -> Response:
-    body = _body(raw, {"clip": (dict,)}, ("clip",))
+def _post_preview(studio: Studio, query: dict, body: dict) -> Response:
     return Response(200, studio.session.preview_json(body["clip"]))
 
 
-def _get_body_poses(studio: Studio, query: dict, raw: bytes) -> Response:
+def _get_body_poses(studio: Studio, query: dict, body: dict) -> Response:
     version, data, shape = studio.session.body_poses_f32()
     return Response(200, data, "application/octet-stream",
                     {"X-Inbetween-Version": str(version),
                      "X-Inbetween-Shape": ",".join(str(n) for n in shape)})
 
 
-def _post_undo(studio: Studio, query: dict, raw: bytes) -> Response:
-    _body(raw, {})
+def _post_undo(studio: Studio, query: dict, body: dict) -> Response:
     return _edit(studio, studio.session.undo)
 
 
-def _post_redo(studio: Studio, query: dict, raw: bytes) -> Response:
-    _body(raw, {})
+def _post_redo(studio: Studio, query: dict, body: dict) -> Response:
     return _edit(studio, studio.session.redo)
 
 
-def _post_simulate(studio: Studio, query: dict, raw: bytes) -> Response:
-    _body(raw, {})
+def _post_simulate(studio: Studio, query: dict, body: dict) -> Response:
     return _json(studio.session.simulate())
 
 
-def _post_retime(studio: Studio, query: dict, raw: bytes) -> Response:
-    body = _body(raw, {"mode": (str,)}, ("mode",))
+def _post_retime(studio: Studio, query: dict, body: dict) -> Response:
     try:
         out = studio.session.retime(body["mode"])
     except StudioError as e:
@@ -206,20 +200,18 @@ def _post_retime(studio: Studio, query: dict, raw: bytes) -> Response:
     return Response(200, b'{"state":' + studio.session.state_json() + b"," + dumps(out)[1:])
 
 
-def _post_save(studio: Studio, query: dict, raw: bytes) -> Response:
-    body = _body(raw, {"path": (str, type(None))})
+def _post_save(studio: Studio, query: dict, body: dict) -> Response:
     path = studio.session.save(body.get("path"))
     return _json({"file": str(path)})
 
 
-def _get_file(studio: Studio, query: dict, raw: bytes) -> Response:
+def _get_file(studio: Studio, query: dict, body: dict) -> Response:
     s = studio.session
     return _json({"disk_changed": s.disk_changed(), "file": str(s.file) if s.file else None,
                   "dirty": s.dirty})
 
 
-def _post_reload(studio: Studio, query: dict, raw: bytes) -> Response:
-    _body(raw, {})
+def _post_reload(studio: Studio, query: dict, body: dict) -> Response:
     return _edit(studio, studio.session.reload)
 
 
@@ -228,24 +220,24 @@ def _attachment(name: str) -> dict[str, str]:
     return {"Content-Disposition": f'attachment; filename="{safe}"'}
 
 
-def _get_csv(studio: Studio, query: dict, raw: bytes) -> Response:
+def _get_csv(studio: Studio, query: dict, body: dict) -> Response:
     s = studio.session
     return Response(200, s.export_csv(), "text/csv; charset=utf-8",
                     _attachment(f"{s.clip.name or 'clip'}.csv"))
 
 
-def _get_png(studio: Studio, query: dict, raw: bytes) -> Response:
+def _get_png(studio: Studio, query: dict, body: dict) -> Response:
     s = studio.session
     return Response(200, s.export_curves_png(), "image/png",
                     _attachment(f"{s.clip.name or 'clip'}-curves.png"))
 
 
-def _get_audio(studio: Studio, query: dict, raw: bytes) -> Response:
+def _get_audio(studio: Studio, query: dict, body: dict) -> Response:
     path = studio.session.audio_path()
     return Response(200, path.read_bytes(), AUDIO_TYPES[path.suffix.lower()])
 
 
-def _get_peaks(studio: Studio, query: dict, raw: bytes) -> Response:
+def _get_peaks(studio: Studio, query: dict, body: dict) -> Response:
     text = query.get("bins", ["1000"])[-1]
     try:
         bins = int(text)
@@ -256,8 +248,7 @@ def _get_peaks(studio: Studio, query: dict, raw: bytes) -> Response:
     return _json(studio.session.audio_peaks(bins))
 
 
-def _post_live(studio: Studio, query: dict, raw: bytes) -> Response:
-    body = _body(raw, {"on": (bool,)}, ("on",))
+def _post_live(studio: Studio, query: dict, body: dict) -> Response:
     return _json(arm_link(studio).live(body["on"]))
 
 
@@ -289,27 +280,23 @@ def start_play(studio: Studio, speed: Any = 1.0) -> dict[str, Any]:
     return link.play(traj.at_speed(speed))
 
 
-def _post_live_pose(studio: Studio, query: dict, raw: bytes) -> Response:
-    body = _body(raw, {"q_deg": (list,)}, ("q_deg",))
+def _post_live_pose(studio: Studio, query: dict, body: dict) -> Response:
     return _json({"sent_ms": live_pose(studio, body["q_deg"])})
 
 
-def _post_play(studio: Studio, query: dict, raw: bytes) -> Response:
-    body = _body(raw, {"speed": NUMBER})
+def _post_play(studio: Studio, query: dict, body: dict) -> Response:
     return _json(start_play(studio, body.get("speed", 1.0)))
 
 
-def _get_play_status(studio: Studio, query: dict, raw: bytes) -> Response:
+def _get_play_status(studio: Studio, query: dict, body: dict) -> Response:
     return _json(arm_link(studio).play_status())
 
 
-def _post_stop(studio: Studio, query: dict, raw: bytes) -> Response:
-    _body(raw, {})
+def _post_stop(studio: Studio, query: dict, body: dict) -> Response:
     return _json(arm_link(studio).stop())
 
 
-def _post_capture(studio: Studio, query: dict, raw: bytes) -> Response:
-    body = _body(raw, {"t_s": NUMBER}, ("t_s",))
+def _post_capture(studio: Studio, query: dict, body: dict) -> Response:
     link = arm_link(studio)
     q = link.capture()
     t = float(body["t_s"])
@@ -317,36 +304,65 @@ def _post_capture(studio: Studio, query: dict, raw: bytes) -> Response:
         t, q, f"captured the arm's pose at {t:.3f} s"))
 
 
-def _post_limp(studio: Studio, query: dict, raw: bytes) -> Response:
-    body = _body(raw, {"on": (bool,)}, ("on",))
+def _post_limp(studio: Studio, query: dict, body: dict) -> Response:
     return _json(arm_link(studio).limp(body["on"]))
 
 
-_ROUTES: dict[tuple[str, str], Callable[[Studio, dict, bytes], Response]] = {
-    ("GET", "/api/state"): _get_state,
-    ("GET", "/api/geometry"): _get_geometry,
-    ("POST", "/api/clip"): _post_clip,
-    ("POST", "/api/preview"): _post_preview,
-    ("GET", "/api/plan/body_poses"): _get_body_poses,
-    ("POST", "/api/undo"): _post_undo,
-    ("POST", "/api/redo"): _post_redo,
-    ("POST", "/api/simulate"): _post_simulate,
-    ("POST", "/api/retime"): _post_retime,
-    ("POST", "/api/save"): _post_save,
-    ("GET", "/api/file"): _get_file,
-    ("POST", "/api/reload"): _post_reload,
-    ("GET", "/api/export/csv"): _get_csv,
-    ("GET", "/api/export/curves.png"): _get_png,
-    ("GET", "/api/audio"): _get_audio,
-    ("GET", "/api/audio/peaks"): _get_peaks,
-    ("POST", "/api/live"): _post_live,
-    ("POST", "/api/live/pose"): _post_live_pose,
-    ("POST", "/api/play"): _post_play,
-    ("GET", "/api/play/status"): _get_play_status,
-    ("POST", "/api/stop"): _post_stop,
-    ("POST", "/api/capture"): _post_capture,
-    ("POST", "/api/limp"): _post_limp,
-}
+@dataclass(frozen=True)
+class Route:
+    """One endpoint of the contract (``docs/studio-api.md`` documents each; a test holds the
+    two together).
+
+    Attributes:
+        method: ``GET`` or ``POST``.
+        path: the URL's path, ``/api/...``.
+        run: the handler, ``(studio, query, body) -> Response``; ``body`` is the request's
+            JSON object already checked against ``fields``.
+        fields: the body's fields, name → the JSON types it may have (a POST's body is an
+            object of these only; a GET has none).
+        required: the fields a body must have.
+        query: the URL query's parameters the endpoint reads.
+        content_type: what a 200 answers (JSON unless said).
+    """
+
+    method: str
+    path: str
+    run: Callable[[Studio, dict, dict], Response]
+    fields: dict[str, tuple[type, ...]] = field(default_factory=dict)
+    required: tuple[str, ...] = ()
+    query: tuple[str, ...] = ()
+    content_type: str = "application/json"
+
+
+#: every endpoint under ``/api`` (the WebSocket's ``/api/ws`` is the server's: ``_ws.py``)
+ROUTES: tuple[Route, ...] = (
+    Route("GET", "/api/state", _get_state),
+    Route("GET", "/api/geometry", _get_geometry),
+    Route("POST", "/api/clip", _post_clip, {"clip": (dict,), "body_poses": (bool,)}, ("clip",)),
+    Route("POST", "/api/preview", _post_preview, {"clip": (dict,)}, ("clip",)),
+    Route("GET", "/api/plan/body_poses", _get_body_poses,
+          content_type="application/octet-stream"),
+    Route("POST", "/api/undo", _post_undo),
+    Route("POST", "/api/redo", _post_redo),
+    Route("POST", "/api/simulate", _post_simulate),
+    Route("POST", "/api/retime", _post_retime, {"mode": (str,)}, ("mode",)),
+    Route("POST", "/api/save", _post_save, {"path": (str, type(None))}),
+    Route("GET", "/api/file", _get_file),
+    Route("POST", "/api/reload", _post_reload),
+    Route("GET", "/api/export/csv", _get_csv, content_type="text/csv; charset=utf-8"),
+    Route("GET", "/api/export/curves.png", _get_png, content_type="image/png"),
+    Route("GET", "/api/audio", _get_audio, content_type="audio/*"),
+    Route("GET", "/api/audio/peaks", _get_peaks, query=("bins",)),
+    Route("POST", "/api/live", _post_live, {"on": (bool,)}, ("on",)),
+    Route("POST", "/api/live/pose", _post_live_pose, {"q_deg": (list,)}, ("q_deg",)),
+    Route("POST", "/api/play", _post_play, {"speed": NUMBER}),
+    Route("GET", "/api/play/status", _get_play_status),
+    Route("POST", "/api/stop", _post_stop),
+    Route("POST", "/api/capture", _post_capture, {"t_s": NUMBER}, ("t_s",)),
+    Route("POST", "/api/limp", _post_limp, {"on": (bool,)}, ("on",)),
+)
+_ROUTES = {(r.method, r.path): r for r in ROUTES}
+
 
 
 def handle(studio: Studio, method: str, path: str, query: dict[str, list[str]],
@@ -372,7 +388,8 @@ def handle(studio: Studio, method: str, path: str, query: dict[str, list[str]],
                             headers={"Allow": allowed})
         return error(f"no such endpoint: {method} {path}", 404)
     try:
-        return route(studio, query, raw)
+        body = _body(raw, route.fields, route.required) if method == "POST" else {}
+        return route.run(studio, query, body)
     except StudioError as e:
         return error(str(e), e.status)
     except PlannerError as e:

@@ -34,7 +34,7 @@ from ._live import ArmLink
 from ._session import Session, StudioConfig, StudioError
 from ._ws import WS_PATH, serve_socket
 
-__all__ = ["STATIC_DIR", "StudioServer", "serve", "start"]
+__all__ = ["PAGE_ROUTES", "STATIC_DIR", "StudioServer", "serve", "start"]
 
 STATIC_DIR = Path(__file__).resolve().parent / "static"
 TOKEN_HEADER = "X-Inbetween-Token"
@@ -43,6 +43,14 @@ _TYPES = {".js": "text/javascript", ".mjs": "text/javascript", ".css": "text/css
           ".html": "text/html", ".json": "application/json", ".svg": "image/svg+xml",
           ".png": "image/png", ".wasm": "application/wasm", ".txt": "text/plain",
           ".map": "application/json"}
+
+
+_INDEX_PATHS = ("/", "/index.html")
+_STATIC_PREFIX = "/static/"
+#: the routes outside the JSON API (``_api.ROUTES``), as ``(method, path)``: the page (its
+#: token in the query), its static files (any path under ``/static/``), the WebSocket
+PAGE_ROUTES: tuple[tuple[str, str], ...] = (
+    *(("GET", p) for p in _INDEX_PATHS), ("GET", _STATIC_PREFIX + "{file}"), ("GET", WS_PATH))
 
 
 class _Handler(BaseHTTPRequestHandler):
@@ -187,13 +195,13 @@ class _Handler(BaseHTTPRequestHandler):
             return handle(self.server.studio, method, path, query, body)
         if method != "GET":
             return error(f"{method} {path}: only GET is served outside /api", 405)
-        if path in ("/", "/index.html"):
+        if path in _INDEX_PATHS:
             if not self._token_ok((query.get("token") or [None])[-1]):
                 return error("refused: open the URL that inbetween studio printed "
                              "(it ends in ?token=...)", 403)
             return _static("index.html")
-        if path.startswith("/static/"):
-            return _static(path[len("/static/"):])
+        if path.startswith(_STATIC_PREFIX):
+            return _static(path[len(_STATIC_PREFIX):])
         return error(f"no such page: {path}", 404)
 
 

@@ -5,24 +5,9 @@ the server's Host/Origin checks apply as to every request, and the session token
 the query (a browser cannot set headers on a WebSocket; ``X-Inbetween-Token`` is accepted
 too). The handshake and the framing are wsproto's (python-hyper's sans-IO protocol) over the
 request handler's socket. Messages are JSON text, each an object with a ``type``; angles in
-degrees, times in seconds, as in the HTTP API:
-
-==========================================  =================================================
-page → server                               server → page
-==========================================  =================================================
-``{"type": "live", "on": bool}``            ``{"type": "live", mode, live, fault,
-                                            present_deg}``
-``{"type": "pose", "q_deg": [..]}``         ``{"type": "pose", sent_ms}``: ms from the
-                                            message's arrival until live mode's cycle sent
-                                            the goal towards it to the servos
-``{"type": "play", "speed": x}``            ``{"type": "play", running, progress, cycles,
-                                            jitter_p99_ms, faults, message, mode}``, then
-                                            ``{"type": "play_status", …}`` every 0.1 s while
-                                            the arm plays, and once when it stops
-``{"type": "stop"}``                        ``{"type": "stop", end_state, ok, notes, mode,
-                                            message}``
-``{"type": "status"}``                      ``{"type": "play_status", …}``
-==========================================  =================================================
+degrees, times in seconds, as in the HTTP API. :data:`MESSAGES` declares what the page may
+send (its fields, and the types the server answers with); ``docs/studio-api.md`` documents
+every message's fields, and a test holds the two together.
 
 A message may carry an ``"id"`` (a number or a string), which its answer repeats. A message
 that is not JSON, not an object, of an unknown type, with unknown fields or of the wrong
@@ -36,6 +21,8 @@ import json
 import sys
 import threading
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 from wsproto import ConnectionType, WSConnection
@@ -56,7 +43,8 @@ from inbetween.planner import PlannerError
 from ._api import NUMBER, Studio, arm_link, check_fields, live_pose, start_play
 from ._session import StudioError, dumps
 
-__all__ = ["MAX_MESSAGE_BYTES", "STATUS_PERIOD_S", "WS_PATH", "serve_socket"]
+__all__ = ["ERROR_TYPE", "MAX_MESSAGE_BYTES", "MESSAGES", "STATUS_PERIOD_S", "WS_PATH", "Message",
+           "serve_socket"]
 
 WS_PATH = "/api/ws"
 #: the longest message the page may send, bytes (a pose is ~100)
@@ -194,9 +182,8 @@ class _Socket:
             if handler is None:
                 raise StudioError(f"type: expected one of {', '.join(sorted(_HANDLERS))}, got "
                                   f"{json.dumps(kind)[:40]}")
-            fields, required, run = handler
-            check_fields(obj, {**_ENVELOPE, **fields}, required)
-            out = {"type": kind, **run(self, obj)}
+            check_fields(obj, {**_ENVELOPE, **handler.fields}, handler.required)
+            out = {"type": kind, **handler.run(self, obj)}
         except (StudioError, PlannerError, DriverError) as e:
             return _error(str(e), kind, ident)
         except Exception as e:  # noqa: BLE001 (the socket's last guard: one line, no crash)
@@ -248,7 +235,7 @@ def _no_constant(name: str) -> float:
 
 
 def _error(line: str, kind: Any, ident: Any) -> dict[str, Any]:
-    out = {"type": "error", "error": " ".join(str(line).split()) or "error",
+    out = {"type": ERROR_TYPE, "error": " ".join(str(line).split()) or "error",
            "request": kind if isinstance(kind, str) else None}
     if ident is not None:
         out["id"] = ident
@@ -259,13 +246,37 @@ def _error(line: str, kind: Any, ident: Any) -> dict[str, Any]:
 _ENVELOPE: dict[str, tuple[type, ...]] = {"type": (str,), "id": (int, float, str)}
 
 
-_HANDLERS = {
-    "live": ({"on": (bool,)}, ("on",), _Socket._live),
-    "pose": ({"q_deg": (list,)}, ("q_deg",), _Socket._pose),
-    "play": ({"speed": NUMBER}, (), _Socket._play),
-    "stop": ({}, (), _Socket._stop),
-    "status": ({}, (), _Socket._status),
-}
+@dataclass(frozen=True)
+class Message:
+    """One message type the page may send (``docs/studio-api.md`` documents each; a test holds
+    the two together).
+
+    Attributes:
+        type: the message's ``type``.
+        run: its handler, ``(socket, message) -> answer fields``.
+        fields: its own fields (besides the envelope's ``type`` and ``id``), name → the JSON
+            types each may have.
+        required: the fields it must have.
+        answers: the types of the messages the server sends for it (its answer first).
+    """
+
+    type: str
+    run: Callable[[_Socket, dict], dict[str, Any]]
+    fields: dict[str, tuple[type, ...]] = field(default_factory=dict)
+    required: tuple[str, ...] = ()
+    answers: tuple[str, ...] = ()
+
+
+#: every message the page may send; the server also answers any of them with ``error``
+MESSAGES: tuple[Message, ...] = (
+    Message("live", _Socket._live, {"on": (bool,)}, ("on",), ("live",)),
+    Message("pose", _Socket._pose, {"q_deg": (list,)}, ("q_deg",), ("pose",)),
+    Message("play", _Socket._play, {"speed": NUMBER}, (), ("play", "play_status")),
+    Message("stop", _Socket._stop, {}, (), ("stop",)),
+    Message("status", _Socket._status, {}, (), ("play_status",)),
+)
+ERROR_TYPE = "error"
+_HANDLERS = {m.type: m for m in MESSAGES}
 
 
 def serve_socket(sock, rfile, studio: Studio, request: bytes, sockets: set | None = None
