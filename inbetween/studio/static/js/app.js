@@ -13,7 +13,9 @@ import {
   pasteKeys, rowsOf, setKeyFields, tableOf,
 } from './model.js';
 import { Panels } from './panels.js';
+import { Store } from './store.js';
 import { Timeline } from './timeline.js';
+import { Metrics, VIEW_ACTIONS, VIEW_STATE, isShown } from './viewstate.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -34,25 +36,17 @@ class Studio {
     this.pickedRows = new Set();
     this.time = 0;
     this.playing = false;
-    this.loop = false;
-    this.speed = 1;
     this.timeView = { t0: -0.2, t1: 6.2 };
-    this.overlay = false;
-    this.showSim = true;
-    this.sim = null;
-    this.simStale = false;
-    this.stretched = [];
     this.markers = [];
-    this.hidden = new Set();
-    this.solo = new Set();
     this.clipboard = null;
     this.audio = new AudioTrack();
-    this.live = false;
+    // the view state the panels set and the views draw: changed by the store's actions only
+    this.store = new Store(VIEW_STATE, VIEW_ACTIONS);
     this.port = null;
     this.socket = null;
     this.view = null;
     this.queue = Promise.resolve();
-    this.metrics = { edits: [], done: 0, poses: 0 };
+    this.metrics = new Metrics();
     this.previewPlan = null;
     this.previewing = false;
     this.previewWanted = null;
@@ -64,6 +58,20 @@ class Studio {
     this.pane = 'graph';
   }
 
+  // The view state's fields, read-only, as the views and the page's tests read them
+  // (window.studio.live, .sim, .stretched…); they change through this.store.act.
+  get hidden() { return this.store.state.hidden; }
+  get solo() { return this.store.state.solo; }
+  get overlay() { return this.store.state.overlay; }
+  get showSim() { return this.store.state.showSim; }
+  get loop() { return this.store.state.loop; }
+  get speed() { return this.store.state.speed; }
+  get sim() { return this.store.state.sim; }
+  get simStale() { return this.store.state.simStale; }
+  get stretched() { return this.store.state.stretched; }
+  get live() { return this.store.state.live; }
+  get keepMine() { return this.store.state.keepMine; }
+
   // -- start ---------------------------------------------------------------------------
 
   async start() {
@@ -72,6 +80,7 @@ class Studio {
     this.timeline = new Timeline($('timeline'), this);
     for (const v of [this.graph, this.dope, this.timeline]) v.onInvalidate = () => this.requestRender();
     this.panels = new Panels(this);
+    this.subscribeViews();
     this.bindKeys();
     let st;
     try {
@@ -88,6 +97,15 @@ class Studio {
     this.loadMarkers();
     setInterval(() => this.pollDisk(), 2000);
     document.body.dataset.ready = '1';
+  }
+
+  // The views redraw what they draw of the view state when it changes.
+  subscribeViews() {
+    const s = this.store;
+    s.subscribe(['hidden', 'solo', 'stretched'], () => this.invalidateAll());
+    s.subscribe(['overlay', 'showSim', 'sim'], () => this.graph.invalidate());
+    s.subscribe(['speed'], () => { if (this.playing) this.audio.start(this.time, this.clip.audio_offset_s || 0, this.speed); });
+    s.subscribe(['live'], (st) => { document.body.dataset.live = st.live ? '1' : '0'; });
   }
 
   async startView() {
@@ -146,7 +164,7 @@ class Studio {
     this.state = st;
     this.previewPlan = null;
     this.clip = normalizeClip(st.clip);
-    if (before && JSON.stringify(before) !== JSON.stringify(this.clip) && this.sim) this.simStale = true;
+    if (before && JSON.stringify(before) !== JSON.stringify(this.clip)) this.store.act.clipChanged();
     // drop the selection's keys that are gone
     this.selection = new Set([...this.selection].filter((id) => {
       const { rowId, index } = parseKeyId(id);
@@ -195,10 +213,7 @@ class Studio {
     return [...this.selection].map(parseKeyId).filter((k) => k.rowId === 'effector').map((k) => k.index);
   }
 
-  isShown(joint) {
-    if (this.hidden.has(joint)) return false;
-    return this.solo.size === 0 || this.solo.has(joint);
-  }
+  isShown(joint) { return isShown(this.store.state, joint); }
 
   // -- editing -----------------------------------------------------------------------------
 
@@ -232,7 +247,7 @@ class Studio {
         this.renderNow();
         const drawn = performance.now();
         // edit -> re-planned curves drawn; of it, the server's answer and the page's redraw
-        this.metrics.edits.push({ label, ms: drawn - t0, answer_ms: answered - t0, draw_ms: drawn - answered });
+        this.metrics.record('edits', { label, ms: drawn - t0, answer_ms: answered - t0, draw_ms: drawn - answered });
         this.fetchPoses();
         return true;
       } catch (e) {
@@ -307,7 +322,7 @@ class Studio {
           const r = await post('/api/preview', { clip });
           if (this.previewing) {
             this.previewPlan = r.plan;
-            this.metrics.previews = (this.metrics.previews || 0) + 1;
+            this.metrics.previews += 1;
             this.graph.invalidate();
           }
         } catch { /* a clip that does not plan: the last one that did stays drawn */ }
@@ -649,8 +664,8 @@ class Studio {
   async pollDisk() {
     try {
       const r = await get('/api/file');
-      $('disk-banner').hidden = !r.disk_changed || this.keepMine === true;
-      if (!r.disk_changed) this.keepMine = false;
+      if (!r.disk_changed) this.store.act.setKeepMine(false);
+      $('disk-banner').hidden = !r.disk_changed || this.keepMine;
     } catch { /* the server may be busy simulating */ }
   }
 

@@ -1,0 +1,91 @@
+// ESLint (flat config) for the studio's page and its Node tests: correctness rules only
+// (undefined names, unused variables, unreachable code, misused comparisons…), no style
+// rules. It imports nothing, so that it works from wherever .ci/run installed eslint
+// (.ci/node); the page's globals are listed here (no `globals` package).
+
+const browser = Object.fromEntries([
+  'window', 'document', 'location', 'navigator', 'performance', 'console', 'localStorage',
+  'requestAnimationFrame', 'cancelAnimationFrame', 'setTimeout', 'clearTimeout', 'setInterval',
+  'clearInterval', 'queueMicrotask', 'structuredClone', 'fetch', 'WebSocket', 'URL',
+  'URLSearchParams', 'Blob', 'Response', 'Headers', 'TextDecoder', 'TextEncoder', 'AudioContext',
+  'webkitAudioContext', 'ResizeObserver', 'getComputedStyle', 'matchMedia', 'prompt', 'alert',
+  'confirm', 'innerWidth', 'innerHeight', 'devicePixelRatio', 'addEventListener', 'Path2D',
+  'Image', 'ImageData', 'OffscreenCanvas', 'Event', 'CustomEvent', 'HTMLElement',
+  'HTMLCanvasElement', 'KeyboardEvent', 'MouseEvent', 'PointerEvent', 'DOMParser',
+].map((name) => [name, 'readonly']));
+
+const node = Object.fromEntries(['console', 'process', 'URL', 'structuredClone', 'setTimeout',
+  'clearTimeout'].map((name) => [name, 'readonly']));
+
+const correctness = {
+  'constructor-super': 'error',
+  'for-direction': 'error',
+  'getter-return': 'error',
+  'no-async-promise-executor': 'error',
+  'no-class-assign': 'error',
+  'no-compare-neg-zero': 'error',
+  'no-cond-assign': 'error',
+  'no-const-assign': 'error',
+  'no-constant-binary-expression': 'error',
+  'no-constant-condition': ['error', { checkLoops: false }],
+  'no-debugger': 'error',
+  'no-dupe-args': 'error',
+  'no-dupe-class-members': 'error',
+  'no-dupe-else-if': 'error',
+  'no-dupe-keys': 'error',
+  'no-duplicate-case': 'error',
+  'no-duplicate-imports': 'error',
+  'no-empty': ['error', { allowEmptyCatch: true }],
+  'no-empty-pattern': 'error',
+  'no-ex-assign': 'error',
+  'no-fallthrough': 'error',
+  'no-func-assign': 'error',
+  'no-import-assign': 'error',
+  'no-invalid-regexp': 'error',
+  'no-irregular-whitespace': 'error',
+  'no-loss-of-precision': 'error',
+  'no-new-native-nonconstructor': 'error',
+  'no-obj-calls': 'error',
+  'no-promise-executor-return': 'error',
+  'no-redeclare': 'error',
+  'no-self-assign': 'error',
+  'no-self-compare': 'error',
+  'no-setter-return': 'error',
+  'no-shadow-restricted-names': 'error',
+  'no-sparse-arrays': 'error',
+  'no-this-before-super': 'error',
+  'no-undef': 'error',
+  'no-unexpected-multiline': 'error',
+  'no-unmodified-loop-condition': 'error',
+  'no-unreachable': 'error',
+  'no-unsafe-finally': 'error',
+  'no-unsafe-negation': 'error',
+  'no-unsafe-optional-chaining': 'error',
+  'no-unused-labels': 'error',
+  'no-unused-private-class-members': 'error',
+  'no-unused-vars': ['error', { args: 'none', caughtErrors: 'none' }],
+  'no-use-before-define': ['error', { functions: false, classes: false, variables: true }],
+  'no-useless-backreference': 'error',
+  'no-useless-catch': 'error',
+  'no-var': 'error',
+  'no-with': 'error',
+  'require-yield': 'error',
+  'use-isnan': 'error',
+  'valid-typeof': 'error',
+  eqeqeq: ['error', 'smart'],
+};
+
+export default [
+  { ignores: ['inbetween/studio/static/vendor/**', '.ci/**', '.venv/**', 'build/**'] },
+  {
+    files: ['inbetween/studio/static/js/**/*.js'],
+    languageOptions: { ecmaVersion: 'latest', sourceType: 'module', globals: browser },
+    linterOptions: { reportUnusedDisableDirectives: 'error' },
+    rules: correctness,
+  },
+  {
+    files: ['tests/app/studio/js/**/*.mjs'],
+    languageOptions: { ecmaVersion: 'latest', sourceType: 'module', globals: node },
+    rules: correctness,
+  },
+];

@@ -1,0 +1,57 @@
+// Simulate: the MuJoCo validation of the plan, its checks (a failed one goes to its time),
+// and a note when the clip changed since (the store's simStale).
+
+import { post } from '../api.js';
+import { $, el, fmtNum } from '../dom.js';
+
+export class SimulatePanel {
+  constructor(app) {
+    this.app = app;
+    app.store.subscribe(['simStale'], (st) => {
+      const v = $('sim-body').querySelector('.stale');
+      if (v) v.hidden = !st.simStale;
+    });
+  }
+
+  async run() {
+    const app = this.app;
+    await app.queue;
+    const body = $('sim-body');
+    body.replaceChildren(el('p', { class: 'hint' }, 'simulating in MuJoCo…'));
+    $('panel-sim').open = true;
+    app.busy(1);
+    try {
+      const r = await post('/api/simulate', {});
+      app.store.act.simulated(r.sim);
+      this.showReport(r.report);
+    } catch (e) {
+      body.replaceChildren(el('p', { class: 'fail' }, el('span', { class: 'mark' }, '✗ '), e.message));
+    } finally {
+      app.busy(-1);
+    }
+  }
+
+  showReport(report) {
+    const app = this.app;
+    const body = $('sim-body');
+    body.replaceChildren();
+    body.append(el('div', { class: `verdict ${report.ok ? 'ok' : 'bad'}`, id: 'sim-verdict' },
+      report.ok ? '✓ the servos can follow this motion' : '✗ the simulated servos cannot follow this motion'));
+    body.append(el('p', { class: 'hint stale', hidden: true }, 'edited since: Simulate again'));
+    const ul = el('ul', { class: 'checks', id: 'sim-checks' });
+    for (const c of report.checks) {
+      const where = c.joint ? ` on ${c.joint}` : (c.geoms ? ` between ${c.geoms.join(' and ')}` : '');
+      const at = c.time_s != null ? ` at ${c.time_s.toFixed(3)} s` : '';
+      const lim = c.limit == null ? 'none' : `${fmtNum(c.limit, 4)} ${c.unit}`;
+      const li = el('li', { class: `${c.passed ? 'pass' : 'fail'} check`, 'data-check': c.name, 'data-time': c.time_s ?? '',
+        title: c.detail || '' },
+      el('span', { class: 'mark' }, c.passed ? '✓ ' : '✗ '), el('strong', {}, c.name), ` ${fmtNum(c.worst, 4)} ${c.unit}${at}${where} (limit ${lim})`,
+      c.detail ? el('span', { class: 'msg' }, c.detail) : null);
+      if (!c.passed && c.time_s != null) li.addEventListener('click', () => app.setTime(c.time_s, { scrub: true }));
+      ul.append(li);
+    }
+    body.append(ul);
+    for (const n of report.notes || []) body.append(el('p', { class: 'hint' }, n));
+    body.append(el('p', { class: 'hint' }, 'The graph shows the simulated angles dashed over the planned ones (“simulated” above the graph).'));
+  }
+}
