@@ -48,7 +48,7 @@ HOME_DEG = (0, 20, 70, 0, 60, 0)
 
 EDITS_JS = """
 async (n) => {
-  const start = studio.metrics.edits.length;
+  const start = studio.metrics.count('edits');
   const painted = [];
   const posed = [];
   for (let i = 0; i < n; i++) {
@@ -65,13 +65,13 @@ async (n) => {
     }
     posed.push(performance.now() - t0);
   }
-  return { edits: studio.metrics.edits.slice(start), painted, posed };
+  return { edits: studio.metrics.since('edits', start), painted, posed };
 }
 """
 
 SCRUBS_JS = """
 async (n) => {
-  const live = () => (studio.metrics.live || []).length;
+  const live = () => studio.metrics.count('live');
   const dur = studio.duration();
   const start = live();
   for (let i = 0; i < n; i++) {
@@ -80,7 +80,7 @@ async (n) => {
     while (live() === before || studio.panels.liveBusy) await new Promise((r) => setTimeout(r, 1));
     await new Promise((r) => setTimeout(r, 15));   // a scrub's pace: the next mouse move
   }
-  return studio.metrics.live.slice(start);
+  return studio.metrics.since('live', start);
 }
 """
 

@@ -146,7 +146,7 @@ _RENDER_JS = """([n]) => {
 
 _STUDIO_PLAY_JS = """async ([seconds]) => {
   const view = window.studio.view;
-  window.studio.loop = true;
+  window.studio.store.act.setLoop(true);
   let ticks = 0;
   const count = () => { ticks += 1; if (window.studio.playing) requestAnimationFrame(count); };
   const f0 = view.stats.frames;

@@ -60,6 +60,16 @@ export class Metrics {
 
   record(kind, entry) { this.rings[kind].push(entry); }
 
+  // How many entries of `kind` were ever recorded (it keeps growing when the ring is full).
+  count(kind) { return this.rings[kind].total; }
+
+  // The kept entries of `kind` recorded after the first `count` (count(kind) taken before).
+  since(kind, count) {
+    const ring = this.rings[kind];
+    const n = Math.min(ring.total - count, ring.length);
+    return n > 0 ? ring.toArray().slice(-n) : [];
+  }
+
   // per acknowledged live pose: {via, scrub_to_ack_ms, round_trip_ms, sent_ms}
   get live() { return this.rings.live.toArray(); }
 

@@ -74,3 +74,14 @@ test('live metrics stay bounded however long live mode runs', () => {
   assert.deepEqual(m.edits, []);
   assert.deepEqual(JSON.parse(JSON.stringify(m)).live.length, METRICS_KEPT);
 });
+
+test('since(count) is what was recorded after count(), while the ring is full too', () => {
+  const m = new Metrics(5);
+  for (let i = 0; i < 3; i++) m.record('edits', i);
+  const before = m.count('edits');
+  assert.deepEqual(m.since('edits', before), []);
+  for (let i = 3; i < 12; i++) m.record('edits', i);
+  assert.equal(m.count('edits'), 12);
+  assert.deepEqual(m.since('edits', before), [7, 8, 9, 10, 11], 'the kept ones of those after');
+  assert.deepEqual(m.since('edits', 10), [10, 11]);
+});
