@@ -17,6 +17,7 @@ a WebSocket's headers) or the header; refused with the same 403 before any upgra
 
 from __future__ import annotations
 
+import gc
 import mimetypes
 import secrets
 import socket
@@ -328,6 +329,11 @@ def serve(config: StudioConfig, on_ready=None, verbose: bool = False) -> None:
             print(f"warning: {arm.name}: {line}", file=sys.stderr)
         if config.open_browser:
             webbrowser.open(server.url)
+        # What is built by now (the modules, the arm's model, the session) lives as long as
+        # the server: out of the collector's sight, so that a full collection does not stall
+        # live mode's cycle (seen: 0.45 s on a busy machine; the servos' bus watchdog stops
+        # them after 0.1 s without a goal)
+        gc.freeze()
         server.serve_forever()
     finally:
         server.close_sockets()
