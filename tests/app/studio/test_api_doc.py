@@ -10,7 +10,6 @@ import re
 import wave
 from pathlib import Path
 
-import numpy as np
 import pytest
 from studio_rig import ROOT, wave_copy
 
@@ -174,13 +173,9 @@ def _of_type(name: str, obj: dict) -> None:
 @pytest.fixture(scope="module")
 def studio(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("api_doc")
-    rate = 4000
-    samples = (0.5 * np.sin(2 * np.pi * 100 * np.arange(rate) / rate) * 32767).astype("<i2")
-    with wave.open(str(tmp / "show.wav"), "wb") as w:
-        w.setnchannels(1)
-        w.setsampwidth(2)
-        w.setframerate(rate)
-        w.writeframes(samples.tobytes())
+    with wave.open(str(tmp / "show.wav"), "wb") as w:   # 1 s of silence: what peaks reads
+        w.setparams((1, 2, 4000, 0, "NONE", "not compressed"))
+        w.writeframes(bytes(8000))
     st = build(StudioConfig(clip_path=wave_copy(Path(tmp)), port="virtual"))
     yield st
     st.close()
