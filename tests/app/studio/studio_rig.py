@@ -107,6 +107,19 @@ def wait_for(predicate, timeout_s: float = 30.0, every_s: float = 0.05):
         time.sleep(every_s)
 
 
+def servos_reach(client: Client, q_deg, atol_deg: float = 0.5, timeout_s: float = 30.0) -> bool:
+    """Whether live mode's reads of the servos' present pose (``POST /api/live`` while it is
+    on) come within ``atol_deg`` of ``q_deg`` (deg, the arm's order) before ``timeout_s``:
+    the servos move at their speed limit, however long that takes on this machine."""
+    def there() -> bool:
+        status, body = client.post("/api/live", {"on": True})
+        assert status == 200 and body["live"], body
+        present = body["present_deg"]
+        return bool(present) and float(np.abs(np.subtract(present, q_deg)).max()) <= atol_deg
+
+    return wait_for(there, timeout_s=timeout_s, every_s=0.1)
+
+
 def long_clip_data(duration_s: float = 10.0, fps: float = 100.0) -> dict:
     """A ``duration_s`` clip on desk6's six joints at ``fps``: a key every half second on
     every joint (Catmull-Rom), slow enough to stay within the servos' limits."""

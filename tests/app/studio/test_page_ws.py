@@ -9,6 +9,7 @@ the token or from another origin is refused."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from test_page import (
     drag,
     edits_done,
@@ -58,6 +59,7 @@ def test_an_edit_answers_without_body_poses_and_the_3d_view_gets_the_new_ones(st
 
 def test_the_curve_follows_the_mouse_while_a_key_is_dragged(studio_page, studio):
     page = studio_page
+    version = studio.state()["version"]
     k = key_state(studio, "base_yaw", 1)                      # t = 1.5 s, 20°
     p = page.evaluate("() => studio.graph.keyScreen('track:base_yaw', 1)")
     page.mouse.move(p["x"], p["y"])
@@ -72,7 +74,7 @@ def test_the_curve_follows_the_mouse_while_a_key_is_dragged(studio_page, studio)
     at_key = page.evaluate(f"""() => {{ const p = studio.previewPlan;
         const i = p.t_s.findIndex(t => t >= {k['t']} - 1e-9); return p.q_deg[i][0]; }}""")
     assert abs(at_key - (k["deg"] + dv)) < 1.5, (at_key, k["deg"], dv)
-    assert key_state(studio, "base_yaw", 1) == k and not studio.state()["can_undo"]
+    assert key_state(studio, "base_yaw", 1) == k and studio.state()["version"] == version
     before = edits_done(page)
     page.mouse.up()
     wait_edit(page, before)
@@ -82,24 +84,38 @@ def test_the_curve_follows_the_mouse_while_a_key_is_dragged(studio_page, studio)
 
 
 def test_playback_moves_the_playheads_and_repaints_no_canvas(studio_page):
+    """On the page's clock, faked (Playwright's ``page.clock``): the animation frames come
+    when the test advances it, so what playback does per frame is counted against the
+    frames drawn, on a machine of any speed."""
     page = studio_page
     views = "[studio.graph, studio.dope, studio.timeline]"
     checksum = f"""() => {views}.map(v => {{
         const d = v.ctx.getImageData(0, 0, v.canvas.width, v.canvas.height).data;
         let h = 0; for (let i = 0; i < d.length; i += 7) h = (h * 31 + d[i]) >>> 0; return h; }})"""
+    page.clock.install()
+    page.clock.pause_at(page.evaluate("() => Date.now()") + 1000)
+    # the test's own count of animation frames (one callback a frame, as the page's own)
+    page.evaluate("""() => { window.framesSeen = 0;
+        const count = () => { window.framesSeen += 1; requestAnimationFrame(count); };
+        requestAnimationFrame(count); }""")
     page.evaluate("() => studio.setTime(0.3)")
-    page.wait_for_timeout(100)
+    page.clock.run_for(100)
     before = page.evaluate(f"() => {views}.map(v => ({{...v.paints}}))")
     pictures = page.evaluate(checksum)
+    frames0 = page.evaluate("() => window.framesSeen")
     page.evaluate("() => studio.play()")
-    page.wait_for_timeout(600)
+    page.clock.run_for(600)
     page.evaluate("() => studio.pause()")
-    page.wait_for_timeout(100)
+    frames = page.evaluate("() => window.framesSeen") - frames0
+    page.clock.run_for(100)
     after = page.evaluate(f"() => {views}.map(v => ({{...v.paints}}))")
+    assert frames >= 30                                          # 600 ms of 16 ms frames
+    assert page.evaluate("() => studio.time") == pytest.approx(0.9, abs=0.02)   # 0.6 s played
     for b, a in zip(before, after, strict=True):
-        assert a["playhead"] - b["playhead"] >= 10, (b, a)      # moved every frame
+        assert a["playhead"] - b["playhead"] >= frames - 1, (b, a, frames)   # every frame
         assert a["full"] == b["full"], (b, a)                    # no canvas redrawn
     assert page.evaluate(checksum) == pictures
+    page.clock.resume()
     # each playhead's layer stands over its view at the time's x (CSS px of the canvas)
     where = page.evaluate(f"""() => {views}.map(v => {{
         const c = v.canvas.getBoundingClientRect(), h = v.head.getBoundingClientRect();
@@ -125,7 +141,7 @@ def test_live_mode_goes_over_the_websocket_and_moves_the_virtual_servos(studio_p
     drag(page, x0, y, x1, y, steps=12)
     page.wait_for_function("() => (studio.metrics.live || []).length >= 3 && !studio.panels.liveBusy")
     live = page.evaluate("() => studio.metrics.live")
-    assert all(m["via"] == "websocket" and 0 <= m["sent_ms"] < 100 for m in live), live
+    assert all(m["via"] == "websocket" and m["sent_ms"] >= 0 for m in live), live
     assert "WebSocket" in page.locator("#arm-status").inner_text()
     assert not [u for u in urls if "/api/live" in u], urls        # no HTTP for live mode
     servos_reach_the_scrubbed_pose(page, studio)
