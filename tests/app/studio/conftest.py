@@ -11,6 +11,8 @@ they fail. Screenshots of the main views are kept in ``$INBETWEEN_STUDIO_ARTIFAC
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import json
 import os
 import queue
@@ -130,14 +132,74 @@ def stop_studio(server: StudioServer) -> None:
         server.process.wait(timeout=5)
 
 
+@dataclass
+class _WaveStudio:
+    """The run's one ``inbetween studio`` on a copy of examples/wave.toml (the virtual bus):
+    started when first asked for, and reset to the file as it opened before every test."""
+
+    folder: Path
+    server: StudioServer | None = None
+    opened: dict | None = None       # the clip as the server first read it
+
+    @property
+    def clip(self) -> Path:
+        return self.folder / "wave.toml"
+
+    def fresh(self) -> StudioServer:
+        """The server, with the clip, its file, its history's effect and the arm as a new
+        ``inbetween studio`` of the file has them (a new server where the last one ended).
+
+        Through the API a person has: the arm stopped (``/api/stop``), the session's file
+        moved back after a Save As (``/api/save`` to wave.toml), the file's text written
+        again and read (``/api/reload``). The undo history is not emptied (the reload is an
+        undoable edit): tests check that nothing was committed by the state's version."""
+        s = self.server
+        if s is None or s.process.poll() is not None:
+            self._clean_folder()
+            self.server = start_studio(self.clip)
+            self.opened = self.server.state()["clip"]
+            return self.server
+        status, play = s.api("GET", "/api/play/status")
+        assert status == 200, play
+        if play["mode"] != "idle":
+            assert s.api("POST", "/api/stop")[0] == 200
+        if s.state()["file"] != str(self.clip):
+            status, body = s.api("POST", "/api/save", {"path": str(self.clip)})
+            assert status == 200, body
+        self._clean_folder()
+        status, body = s.api("POST", "/api/reload")
+        assert status == 200, body
+        state = s.state()
+        assert state["clip"] == self.opened, "the studio's reset did not bring back wave.toml"
+        assert not state["dirty"] and not state["disk_changed"], state
+        assert s.api("GET", "/api/play/status")[1]["mode"] == "idle"
+        return s
+
+    def _clean_folder(self) -> None:
+        """Only wave.toml in the folder, with examples/wave.toml's text."""
+        for path in self.folder.iterdir():
+            if path.is_dir():
+                shutil.rmtree(path)
+            else:
+                path.unlink()
+        shutil.copyfile(EXAMPLES / "wave.toml", self.clip)
+
+
+@pytest.fixture(scope="session")
+def _wave_studio(tmp_path_factory) -> Iterator[_WaveStudio]:
+    shared = _WaveStudio(tmp_path_factory.mktemp("wave-studio"))
+    yield shared
+    if shared.server is not None:
+        stop_studio(shared.server)
+
+
 @pytest.fixture
-def studio(tmp_path) -> Iterator[StudioServer]:
-    """``inbetween studio`` on a temporary copy of examples/wave.toml, with the virtual bus."""
-    clip = tmp_path / "wave.toml"
-    shutil.copyfile(EXAMPLES / "wave.toml", clip)
-    server = start_studio(clip)
-    yield server
-    stop_studio(server)
+def studio(_wave_studio) -> StudioServer:
+    """``inbetween studio`` on a copy of examples/wave.toml, with the virtual bus, as it
+    opened the file: one server for the run (a start-up costs seconds), reset before each
+    test. A test that needs a fresh server (its start-up, another clip or options) starts
+    its own with ``studio_factory``."""
+    return _wave_studio.fresh()
 
 
 @pytest.fixture
@@ -152,6 +214,21 @@ def studio_factory():
     yield start
     for server in servers:
         stop_studio(server)
+
+
+@pytest.fixture
+def on_the_bus(tmp_path):
+    """``(server, client)``: a studio in this process on a copy of wave.toml with the
+    virtual bus, stopped after the test. Generous outage and watchdog allowances: this
+    machine's two cores are shared, and a stream that a busy scheduler starves for 100 ms
+    stops (as ``inbetween play`` would)."""
+    from studio_rig import running, wave_copy
+
+    with running(clip_path=wave_copy(tmp_path), port="virtual", max_outage_s=1.0) as (
+            server, client):
+        link = server.studio.link
+        link.config = dataclasses.replace(link.config, watchdog_s=1.0)
+        yield server, client
 
 
 @pytest.fixture(scope="session")
@@ -179,42 +256,60 @@ def studio_browser():
         browser.close()
 
 
-def open_page(browser, url: str, width: int = 1440, height: int = 900):
-    """A new page on ``url``, ready (``body[data-ready]``); returns (context, page, errors)."""
-    context = browser.new_context(viewport={"width": width, "height": height})
+@pytest.fixture(scope="session")
+def studio_context(studio_browser):
+    """The run's one browser context: every test's page is a new page in it (a fresh
+    document each; a context of its own would cost a renderer's start-up per test)."""
+    context = studio_browser.new_context()
+    yield context
+    context.close()
+
+
+def open_page(context, url: str, width: int = 1440, height: int = 900):
+    """A new page of ``context`` on ``url``, ready (``body[data-ready]``); returns
+    (page, errors: the page's script errors as they come)."""
     page = context.new_page()
+    page.set_viewport_size({"width": width, "height": height})
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.goto(url)
     page.wait_for_selector("body[data-ready='1']", timeout=60_000)
-    return context, page, errors
+    return page, errors
+
+
+def close_page(page, errors: list[str]) -> None:
+    """Close a page of the shared context, its origin's storage (the markers) emptied first
+    so that no later page of that origin finds it; fail on the page's own script errors
+    (refused requests a test makes on purpose are not script errors)."""
+    if not page.is_closed():
+        with contextlib.suppress(Exception):   # a page the test left elsewhere
+            page.evaluate("() => localStorage.clear()")
+        page.close()
+    script_errors = [e for e in errors if "Failed to load resource" not in e]
+    assert not script_errors, f"the page's scripts failed: {script_errors}"
 
 
 @pytest.fixture
-def page_factory(studio_browser):
+def page_factory(studio_context):
     """``open(url)``: another page, ready; its scripts' errors fail the test."""
     opened = []
 
     def open_(url: str):
-        context, page, errors = open_page(studio_browser, url)
-        opened.append((context, errors))
+        page, errors = open_page(studio_context, url)
+        opened.append((page, errors))
         return page
 
     yield open_
-    for context, errors in opened:
-        context.close()
-        script_errors = [e for e in errors if "Failed to load resource" not in e]
-        assert not script_errors, f"the page's scripts failed: {script_errors}"
+    for page, errors in opened:
+        close_page(page, errors)
 
 
 @pytest.fixture
-def studio_page(studio_browser, studio):
+def studio_page(studio_context, studio):
     """The studio's page on the ``studio`` server, loaded. The test fails if the page's own
     scripts raised (refused requests the test makes on purpose are not script errors)."""
-    context, page, errors = open_page(studio_browser, studio.url)
+    page, errors = open_page(studio_context, studio.url)
     page.studio_errors = errors
     yield page
-    context.close()
-    script_errors = [e for e in errors if "Failed to load resource" not in e]
-    assert not script_errors, f"the page's scripts failed: {script_errors}"
+    close_page(page, errors)

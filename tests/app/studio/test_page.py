@@ -174,14 +174,15 @@ def test_a_key_dragged_in_the_graph_is_saved_with_the_comments_kept(studio_page,
 
 def test_a_refused_edit_shows_the_servers_line_and_keeps_the_clip(studio_page, studio):
     page = studio_page
-    before = studio.state()["clip"]
+    before = studio.state()
     set_key_field(page, "track:elbow_pitch", 1, "k-deg", "400")
     message = page.locator("#message-text")
     assert page.locator("#message").is_visible()
     assert "elbow_pitch" in message.inner_text() and "limits" in message.inner_text()
-    assert studio.state()["clip"] == before
+    after = studio.state()
+    assert after["clip"] == before["clip"]
     assert page.evaluate("() => studio.clip.tracks.elbow_pitch.keys[1].deg") == 15
-    assert not studio.state()["can_undo"]
+    assert after["version"] == before["version"]              # nothing committed, no undo
 
 
 # -- live checks -------------------------------------------------------------------------------
@@ -272,7 +273,7 @@ def test_scrubbing_moves_the_arm_in_the_3d_view(studio_page, studio_artifacts):
     assert page.evaluate("() => studio.time") == 0
     # Space plays, Space pauses
     page.keyboard.press("Space")
-    page.wait_for_timeout(400)
+    page.wait_for_function("() => studio.playing && studio.time > 0.1")
     page.keyboard.press("Space")
     assert page.evaluate("() => !studio.playing && studio.time > 0.1")
 
@@ -446,6 +447,7 @@ def foreign_page(page, tmp_path: Path):  # noqa: ANN001, ANN201
 def test_requests_without_the_token_or_from_a_foreign_origin_are_refused(studio_page, studio,
                                                                          tmp_path):
     page = studio_page
+    version = studio.state()["version"]
     # from the page itself: without the token, with a wrong one
     for headers in ("{}", "{'X-Inbetween-Token': 'not-the-token'}"):
         status, body = page.evaluate(
@@ -472,7 +474,7 @@ def test_requests_without_the_token_or_from_a_foreign_origin_are_refused(studio_
                               headers={"X-Inbetween-Token": studio.token, **headers})
         assert r.status == 403, headers
         assert r.json()["error"]
-    assert not studio.state()["can_undo"]
+    assert studio.state()["version"] == version              # no edit was made
 
 
 # -- audio, effector keys ------------------------------------------------------------------------

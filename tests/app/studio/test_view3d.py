@@ -147,11 +147,11 @@ def view3d_base() -> Iterator[str]:
 
 
 @pytest.fixture()
-def page(studio_browser, view3d_base):
-    """The test page, loaded (the browser: conftest's ``studio_browser``, which skips where
-    no Chromium is found). The test fails if the page reported an error."""
-    context = studio_browser.new_context(viewport={"width": WIDTH, "height": HEIGHT})
-    pg = context.new_page()
+def page(studio_context, view3d_base):
+    """The test page, loaded, a new page of conftest's browser context (``studio_browser``
+    skips where no Chromium is found). The test fails if the page reported an error."""
+    pg = studio_context.new_page()
+    pg.set_viewport_size({"width": WIDTH, "height": HEIGHT})
     errors: list[str] = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
     pg.on("console", lambda msg: errors.append(msg.text) if msg.type == "error" else None)
@@ -160,7 +160,7 @@ def page(studio_browser, view3d_base):
     pg.goto(view3d_base + PAGE)
     pg.wait_for_function("window.ready === true")
     yield pg
-    context.close()
+    pg.close()
     assert not errors, f"the page reported errors: {errors}"
     foreign = [u for u in requests if not u.startswith(view3d_base + "/")]
     assert not foreign, f"the page fetched from elsewhere: {foreign}"  # vendored, no CDN
@@ -557,13 +557,16 @@ def test_a_mesh_arm_from_the_studio_draws_its_meshes(page, tmp_path):
 
 
 def test_a_dense_mesh_arm_is_drawn_simplified_on_the_cpu_and_looks_the_same(page, tmp_path):
+    """An arm of more mesh triangles than a CPU renderer draws by default (6,000), from the
+    studio's session: drawn as it is without a limit, simplified within a budget, and the
+    picture the same. (Its playback fps, on denser meshes, is benchmarks/bench_studio_3d.py.)"""
     from inbetween.studio import Session, StudioConfig
 
-    path, _ = mesh_desk6(tmp_path, resolution=32)            # 13 rounded boxes, 25,792 triangles
+    path, _ = mesh_desk6(tmp_path, resolution=24)            # 13 rounded boxes, 14,352 triangles
     session = Session(StudioConfig(clip_path=ROOT / "examples" / "wave.toml", arm=str(path)))
     geometry, plan = json.loads(session.geometry_json()), json.loads(session.plan_json())
     source = sum(len(g["faces"]) for g in geometry["geoms"] if g["type"] == "mesh")
-    assert source == 25_792
+    assert source == 14_352
     pictures, counts = {}, {}
     for budget in (None, 1e9, 6000, 3000):
         options = {} if budget is None else {"meshTriangles": budget}
