@@ -107,7 +107,7 @@ def wait_for(predicate, timeout_s: float = 30.0, every_s: float = 0.05):
         time.sleep(every_s)
 
 
-def servos_reach(client: Client, q_deg, atol_deg: float = 0.5, timeout_s: float = 30.0) -> bool:
+def servos_reach(client: Client, q_deg, atol_deg: float = 0.2, timeout_s: float = 30.0) -> bool:
     """Whether live mode's reads of the servos' present pose (``POST /api/live`` while it is
     on) come within ``atol_deg`` of ``q_deg`` (deg, the arm's order) before ``timeout_s``:
     the servos move at their speed limit, however long that takes on this machine."""

@@ -222,8 +222,9 @@ def test_capture_keys_the_servos_pose_with_torque_off(on_the_bus):
 
 
 def test_inbetween_studio_prints_its_url_first_and_stops_on_ctrl_c(tmp_path):
-    """``inbetween studio`` as a user runs it; also the measurement of an edit's round trip
-    (the server in its own process): printed, not asserted on."""
+    """``inbetween studio`` as a user runs it; also a glance at an edit's round trip (the
+    server in its own process): printed, not asserted on, over a few edits (the measurement
+    proper, edit to redrawn page, is benchmarks/bench_studio.py)."""
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     proc = subprocess.Popen([sys.executable, "-m", "inbetween", "studio"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
@@ -245,7 +246,7 @@ def test_inbetween_studio_prints_its_url_first_and_stops_on_ctrl_c(tmp_path):
         data = long_clip_data()
         assert post({"clip": data}) == 200
         times = []
-        for i in range(30):
+        for i in range(8):
             data["tracks"]["elbow_pitch"]["keys"][5]["deg"] = 60 + i % 5
             t0 = time.perf_counter()
             assert post({"clip": data}) == 200
