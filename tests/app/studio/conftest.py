@@ -91,24 +91,32 @@ class StudioServer:
         return body
 
 
-def start_studio(clip: Path, *extra: str, port: str | None = "virtual") -> StudioServer:
-    """``inbetween studio CLIP --port virtual`` (``port=None``: no arm attached); the URL is
-    its first line of standard output."""
+def start_studios(*specs: tuple[Path, str | None, tuple[str, ...]]) -> list[StudioServer]:
+    """Several ``inbetween studio CLIP [--port PORT] OPTIONS…`` started together (their
+    start-ups overlap), one ``(clip, port or None: no arm attached, options)`` each; the
+    URL is each one's first line of standard output."""
     env = dict(os.environ)
     env.setdefault("MUJOCO_GL", "egl")
-    ports = [] if port is None else ["--port", port]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "inbetween", "studio", str(clip), *ports, *extra],
-        cwd=clip.parent, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True)
-    lines: queue.Queue = queue.Queue()
+    launched = []
+    for clip, port, extra in specs:
+        ports = [] if port is None else ["--port", port]
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "inbetween", "studio", str(clip), *ports, *extra],
+            cwd=clip.parent, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True)
+        lines: queue.Queue = queue.Queue()
 
-    def pump() -> None:
-        for line in proc.stdout:
-            lines.put(line)
-        lines.put(None)
+        def pump(proc=proc, lines=lines) -> None:
+            for line in proc.stdout:
+                lines.put(line)
+            lines.put(None)
 
-    threading.Thread(target=pump, daemon=True).start()
+        threading.Thread(target=pump, daemon=True).start()
+        launched.append((clip, proc, lines))
+    return [_first_line_url(*one) for one in launched]
+
+
+def _first_line_url(clip: Path, proc: subprocess.Popen, lines: queue.Queue) -> StudioServer:
     try:
         first = lines.get(timeout=START_TIMEOUT_S)
     except queue.Empty:
@@ -121,6 +129,11 @@ def start_studio(clip: Path, *extra: str, port: str | None = "virtual") -> Studi
     url = first.strip()
     assert re.fullmatch(r"http://127\.0\.0\.1:\d+/\?token=[\w-]+", url), url
     return StudioServer(proc, url, clip, lines)
+
+
+def start_studio(clip: Path, *extra: str, port: str | None = "virtual") -> StudioServer:
+    """``inbetween studio CLIP --port virtual`` (``port=None``: no arm attached)."""
+    return start_studios((clip, port, extra))[0]
 
 
 def stop_studio(server: StudioServer) -> None:
@@ -210,6 +223,21 @@ def studio_factory():
     def start(clip: Path, *extra: str, port: str | None = "virtual") -> StudioServer:
         servers.append(start_studio(clip, *extra, port=port))
         return servers[-1]
+
+    yield start
+    for server in servers:
+        stop_studio(server)
+
+
+@pytest.fixture(scope="module")
+def module_studios():
+    """``start(*specs)``: studios started together (``start_studios``' specs), stopped
+    after the test module."""
+    servers: list[StudioServer] = []
+
+    def start(*specs: tuple[Path, str | None, tuple[str, ...]]) -> list[StudioServer]:
+        servers.extend(start_studios(*specs))
+        return servers[-len(specs):]
 
     yield start
     for server in servers:

@@ -620,18 +620,32 @@ def test_hide_and_solo_pick_the_graphs_tracks(studio_page):
     assert view["v0"] < 15 and view["v1"] > 70 and view["v1"] - view["v0"] < 80
 
 
-@pytest.mark.parametrize("name", ["pick_place", "draw", "idle_loop", "blend", "retarget_omx4",
-                                  "hobby5_reach"])
-def test_every_example_clip_shows_its_rows(studio_factory, page_factory, tmp_path, name):
-    source = ROOT / "examples" / f"{name}.toml"
-    text = source.read_text()
-    data = tomllib.loads(text)
-    arm = data.get("arm", "")
-    if arm.endswith(".xml"):                       # an MJCF beside the example: keep the path
-        text = text.replace(f'"{arm}"', f'"{(source.parent / arm).resolve()}"')
-    clip = tmp_path / f"{name}.toml"
-    clip.write_text(text)
-    server = studio_factory(clip, port=None)
+EXAMPLE_CLIPS = ["pick_place", "draw", "idle_loop", "blend", "retarget_omx4", "hobby5_reach"]
+
+
+@pytest.fixture(scope="module")
+def example_studios(tmp_path_factory, module_studios):
+    """``name -> (studio, the clip's data)``: a studio (no arm) on a copy of each example
+    clip, started together when first asked for (each test only reads its own)."""
+    folder = tmp_path_factory.mktemp("examples")
+    specs, data = [], {}
+    for name in EXAMPLE_CLIPS:
+        source = ROOT / "examples" / f"{name}.toml"
+        text = source.read_text()
+        data[name] = tomllib.loads(text)
+        arm = data[name].get("arm", "")
+        if arm.endswith(".xml"):                   # an MJCF beside the example: keep the path
+            text = text.replace(f'"{arm}"', f'"{(source.parent / arm).resolve()}"')
+        clip = folder / f"{name}.toml"
+        clip.write_text(text)
+        specs.append((clip, None, ()))
+    servers = module_studios(*specs)
+    return {name: (server, data[name]) for name, server in zip(EXAMPLE_CLIPS, servers, strict=True)}
+
+
+@pytest.mark.parametrize("name", EXAMPLE_CLIPS)
+def test_every_example_clip_shows_its_rows(example_studios, page_factory, name):
+    server, data = example_studios[name]
     page = page_factory(server.url)
     rows = page.evaluate("() => studio.dope.rows().map(r => r.id)")
     expected = [f"track:{j}" for j in data.get("tracks", {})]
