@@ -174,14 +174,15 @@ def test_a_key_dragged_in_the_graph_is_saved_with_the_comments_kept(studio_page,
 
 def test_a_refused_edit_shows_the_servers_line_and_keeps_the_clip(studio_page, studio):
     page = studio_page
-    before = studio.state()["clip"]
+    before = studio.state()
     set_key_field(page, "track:elbow_pitch", 1, "k-deg", "400")
     message = page.locator("#message-text")
     assert page.locator("#message").is_visible()
     assert "elbow_pitch" in message.inner_text() and "limits" in message.inner_text()
-    assert studio.state()["clip"] == before
+    after = studio.state()
+    assert after["clip"] == before["clip"]
     assert page.evaluate("() => studio.clip.tracks.elbow_pitch.keys[1].deg") == 15
-    assert not studio.state()["can_undo"]
+    assert after["version"] == before["version"]              # nothing committed, no undo
 
 
 # -- live checks -------------------------------------------------------------------------------
@@ -272,7 +273,7 @@ def test_scrubbing_moves_the_arm_in_the_3d_view(studio_page, studio_artifacts):
     assert page.evaluate("() => studio.time") == 0
     # Space plays, Space pauses
     page.keyboard.press("Space")
-    page.wait_for_timeout(400)
+    page.wait_for_function("() => studio.playing && studio.time > 0.1")
     page.keyboard.press("Space")
     assert page.evaluate("() => !studio.playing && studio.time > 0.1")
 
@@ -446,6 +447,7 @@ def foreign_page(page, tmp_path: Path):  # noqa: ANN001, ANN201
 def test_requests_without_the_token_or_from_a_foreign_origin_are_refused(studio_page, studio,
                                                                          tmp_path):
     page = studio_page
+    version = studio.state()["version"]
     # from the page itself: without the token, with a wrong one
     for headers in ("{}", "{'X-Inbetween-Token': 'not-the-token'}"):
         status, body = page.evaluate(
@@ -472,7 +474,7 @@ def test_requests_without_the_token_or_from_a_foreign_origin_are_refused(studio_
                               headers={"X-Inbetween-Token": studio.token, **headers})
         assert r.status == 403, headers
         assert r.json()["error"]
-    assert not studio.state()["can_undo"]
+    assert studio.state()["version"] == version              # no edit was made
 
 
 # -- audio, effector keys ------------------------------------------------------------------------
@@ -618,18 +620,32 @@ def test_hide_and_solo_pick_the_graphs_tracks(studio_page):
     assert view["v0"] < 15 and view["v1"] > 70 and view["v1"] - view["v0"] < 80
 
 
-@pytest.mark.parametrize("name", ["pick_place", "draw", "idle_loop", "blend", "retarget_omx4",
-                                  "hobby5_reach"])
-def test_every_example_clip_shows_its_rows(studio_factory, page_factory, tmp_path, name):
-    source = ROOT / "examples" / f"{name}.toml"
-    text = source.read_text()
-    data = tomllib.loads(text)
-    arm = data.get("arm", "")
-    if arm.endswith(".xml"):                       # an MJCF beside the example: keep the path
-        text = text.replace(f'"{arm}"', f'"{(source.parent / arm).resolve()}"')
-    clip = tmp_path / f"{name}.toml"
-    clip.write_text(text)
-    server = studio_factory(clip, port=None)
+EXAMPLE_CLIPS = ["pick_place", "draw", "idle_loop", "blend", "retarget_omx4", "hobby5_reach"]
+
+
+@pytest.fixture(scope="module")
+def example_studios(tmp_path_factory, module_studios):
+    """``name -> (studio, the clip's data)``: a studio (no arm) on a copy of each example
+    clip, started together when first asked for (each test only reads its own)."""
+    folder = tmp_path_factory.mktemp("examples")
+    specs, data = [], {}
+    for name in EXAMPLE_CLIPS:
+        source = ROOT / "examples" / f"{name}.toml"
+        text = source.read_text()
+        data[name] = tomllib.loads(text)
+        arm = data[name].get("arm", "")
+        if arm.endswith(".xml"):                   # an MJCF beside the example: keep the path
+            text = text.replace(f'"{arm}"', f'"{(source.parent / arm).resolve()}"')
+        clip = folder / f"{name}.toml"
+        clip.write_text(text)
+        specs.append((clip, None, ()))
+    servers = module_studios(*specs)
+    return {name: (server, data[name]) for name, server in zip(EXAMPLE_CLIPS, servers, strict=True)}
+
+
+@pytest.mark.parametrize("name", EXAMPLE_CLIPS)
+def test_every_example_clip_shows_its_rows(example_studios, page_factory, name):
+    server, data = example_studios[name]
     page = page_factory(server.url)
     rows = page.evaluate("() => studio.dope.rows().map(r => r.id)")
     expected = [f"track:{j}" for j in data.get("tracks", {})]
