@@ -287,6 +287,17 @@ class VirtualBus:
         self._coupling = dict(servo_units)
         self._shadow_coupling = dict(shadow_units or {})
 
+    def excuse(self, stall_s: float) -> None:
+        """The server that passes the host's bytes on (:func:`serve_pty`) was held up
+        ``stall_s`` s (waiting for a CPU, woken late): that time is the server's, not the
+        host's silence, so no servo's Bus Watchdog counts it (a real servo hears each byte
+        the moment it is on the wire; only the emulation can be descheduled)."""
+        if stall_s <= 0:
+            return
+        now = self.clock()
+        for s in self.servos:
+            s.last_instruction_s = min(now, s.last_instruction_s + stall_s)
+
     def advance(self) -> None:
         """Bring every servo (and the plant) up to the clock's time."""
         self._sync(self.clock())

@@ -20,6 +20,7 @@ import select
 import sys
 import termios
 import threading
+import time
 import tty
 from collections.abc import Callable
 
@@ -170,6 +171,46 @@ def pty_baud(fd: int) -> int | None:
     return int(bps) if bps else None
 
 
+class _StallMeter:
+    """How long the calling thread was held up since the last :meth:`take`, s: the time it
+    spent runnable but waiting for a CPU (Linux: ``/proc/thread-self/schedstat``'s second
+    field, ns), or where that is not offered, how much later than asked its timed waits
+    ended (:meth:`woke`)."""
+
+    def __init__(self) -> None:
+        try:
+            self._fd: int | None = os.open("/proc/thread-self/schedstat", os.O_RDONLY)
+        except OSError:
+            self._fd = None
+        self._last_ns = self._run_delay_ns()
+        self._late_s = 0.0
+
+    def _run_delay_ns(self) -> int:
+        if self._fd is None:
+            return 0
+        try:
+            return int(os.pread(self._fd, 128, 0).split()[1])
+        except (OSError, IndexError, ValueError):
+            return 0
+
+    def woke(self, asked_s: float, waited_s: float) -> None:
+        """A timed wait asked for ``asked_s`` s took ``waited_s`` s (the fallback measure)."""
+        if self._fd is None:
+            self._late_s += max(0.0, waited_s - asked_s)
+
+    def take(self) -> float:
+        """The hold-up since the last call, s."""
+        now_ns = self._run_delay_ns()
+        held_s = (now_ns - self._last_ns) * 1e-9 + self._late_s
+        self._last_ns, self._late_s = now_ns, 0.0
+        return held_s
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
 def serve_pty(bus: VirtualBus, *, poll_s: float = 0.05) -> tuple[str, Callable[[], None]]:
     """Serve ``bus`` on a new pseudo-terminal; ``(slave path, stop)``.
 
@@ -177,6 +218,9 @@ def serve_pty(bus: VirtualBus, *, poll_s: float = 0.05) -> tuple[str, Callable[[
     back. ``stop()`` ends the thread and closes the terminal. When bytes arrive, the speed
     the client set on the terminal (:func:`pty_baud`) becomes the bus's host baud: servos at
     another Baud Rate hear nothing, and with wire timing the bytes take their time at it.
+    The time the thread was held up (waiting for a CPU on a busy machine) is excused
+    (:meth:`VirtualBus.excuse`) before the bytes it then finds are executed: the host's
+    bytes sat in the terminal meanwhile, so its silence was shorter than the server's.
 
     Args:
         bus: the virtual bus to serve.
@@ -195,30 +239,13 @@ def serve_pty(bus: VirtualBus, *, poll_s: float = 0.05) -> tuple[str, Callable[[
     stopping = threading.Event()
 
     def pump() -> None:
-        while not stopping.is_set():
-            # Sleep until the client writes or the next reply is due, not on a fixed tick:
-            # an idle bus costs no CPU, and a reply leaves when its last byte is on the wire.
-            due_s = bus.reply_done_s()
-            wait_s = poll_s if due_s is None else min(poll_s, max(0.0, due_s - bus.clock()))
-            try:
-                readable, _, _ = select.select([master], [], [], wait_s)
-            except (OSError, ValueError):
-                return
-            if readable:
-                try:
-                    data = os.read(master, 4096)
-                except OSError:   # no client has the slave open right now
-                    data = b""
-                    stopping.wait(poll_s)
-                if data:
-                    bus.host_baud_bps = pty_baud(master)
-                    bus.write(data)
-            waiting = bus.in_waiting
-            if waiting:
-                try:
-                    os.write(master, bus.read(waiting))
-                except OSError:
-                    pass
+        stalls = _StallMeter()
+        try:
+            while not stopping.is_set() and _pump_once(bus, master, poll_s, stalls,
+                                                        stopping.wait):
+                pass
+        finally:
+            stalls.close()
 
     thread = threading.Thread(target=pump, name=f"virtual-bus {path}", daemon=True)
     thread.start()
@@ -233,6 +260,41 @@ def serve_pty(bus: VirtualBus, *, poll_s: float = 0.05) -> tuple[str, Callable[[
                 pass
 
     return path, stop
+
+
+def _pump_once(bus: VirtualBus, master: int, poll_s: float, stalls: _StallMeter,
+               idle: Callable[[float], object]) -> bool:
+    """One turn of :func:`serve_pty`'s thread: wait for the client's bytes or the next reply,
+    pass them on (``idle(s)`` waits while no client has the terminal open); False when the
+    terminal is gone."""
+    # Sleep until the client writes or the next reply is due, not on a fixed tick: an idle
+    # bus costs no CPU, and a reply leaves when its last byte is on the wire.
+    due_s = bus.reply_done_s()
+    wait_s = poll_s if due_s is None else min(poll_s, max(0.0, due_s - bus.clock()))
+    t_wait = time.monotonic()
+    try:
+        readable, _, _ = select.select([master], [], [], wait_s)
+    except (OSError, ValueError):
+        return False
+    if not readable:
+        stalls.woke(wait_s, time.monotonic() - t_wait)
+    else:
+        try:
+            data = os.read(master, 4096)
+        except OSError:   # no client has the slave open right now
+            data = b""
+            idle(poll_s)
+        if data:
+            bus.host_baud_bps = pty_baud(master)
+            bus.excuse(stalls.take())
+            bus.write(data)
+    waiting = bus.in_waiting
+    if waiting:
+        try:
+            os.write(master, bus.read(waiting))
+        except OSError:
+            pass
+    return True
 
 
 def virtual_serial(hardware: HardwareMap, arm: Arm, *, baud: int = 1_000_000,

@@ -42,7 +42,9 @@ LAG_S = 0.02            # position loop time constant when no profile limits the
 THERMAL_TAU_S = 300.0   # temperature settles over minutes
 AMBIENT_C = 25.0
 WATCHDOG_UNIT_S = 0.020
-_MAX_STEP_S = 0.002
+_MAX_STEP_S = 0.002   # a sub-step of the profile's acceleration and braking, s
+_SETTLED_TICKS = 1e-4  # at rest: this close to the goal (ticks) and this slow (ticks/s)
+_MAX_SEGMENTS = 2000   # pieces of one catch-up at most (4 s of stepped braking)
 
 _READ_ONLY = frozenset({
     "Model Number", "Model Information", "Firmware Version", "Registered Instruction",
@@ -344,20 +346,18 @@ class VirtualServo:
             self.set("Goal Velocity", 0)
             self.set("Goal Position", self.present_ticks())
             self._traj, self._traj_v = self.motor_ticks, 0.0
-        steps = max(1, min(1000, math.ceil(dt_total / _MAX_STEP_S)))
-        dt = dt_total / steps
         v_before = self.velocity_ticks_s
         if torque:
-            # memory cannot change inside the loop: goal and limits read once, not per sub-step
+            # memory cannot change inside the catch-up: goal and limits read once
             v_max = self._max_speed()
             if self.get("Operating Mode") == 1:
                 v_goal = self.direction_sign * self.get("Goal Velocity") * VEL_UNIT_TICKS_S
-                for _ in range(steps):
-                    self._step_velocity(dt, v_goal, v_max)
+                self._run_velocity(dt_total, max(-v_max, min(v_max, v_goal)))
             else:
-                goal = self.motor_from_reported(self.get("Goal Position"))
-                for _ in range(steps):
-                    self._step_position(dt, goal, v_max)
+                self._run_position(dt_total, self.motor_from_reported(self.get("Goal Position")),
+                                   v_max)
+            if self.measured is None:
+                self.motor_ticks, self.velocity_ticks_s = self._traj, self._traj_v
         else:
             self._traj, self._traj_v = self.motor_ticks, 0.0
             if self.measured is None:
@@ -365,28 +365,68 @@ class VirtualServo:
         accel = (self._traj_v - v_before) / dt_total
         self._update_present(accel, dt_total)
 
-    def _step_velocity(self, dt: float, v_goal: float, v_max: float) -> None:
-        """One sub-step of velocity control towards ``v_goal`` (ticks/s, motor frame)."""
-        pa = self._profile[1]
-        v_des = max(-v_max, min(v_max, v_goal))
-        self._integrate(dt, v_des, pa if pa > 0 else abs(v_des - self._traj_v) / LAG_S)
+    # The motion is caught up in closed form wherever it has one (a real servo answers at
+    # once however long the host was silent, so an answer must never wait for a long
+    # integration): cruising at the speed limit, the 20 ms lag's exponential approach, a
+    # velocity ramp, rest. Only the profile's acceleration and braking phases are stepped
+    # (at most their own duration in 2 ms steps), and a settled servo costs nothing.
 
-    def _step_position(self, dt: float, goal: float, v_max: float) -> None:
-        """One sub-step of the profile generator towards ``goal`` (ticks, motor frame)."""
-        pv, pa = self._profile
-        err = goal - self._traj
-        speed = min(abs(err) / LAG_S, pv if pv > 0 else v_max, v_max)
+    def _run_velocity(self, dt: float, v_des: float) -> None:
+        """Velocity control towards ``v_des`` (ticks/s, motor frame, within the limit) for
+        ``dt`` s: a ramp at Profile Acceleration (none: the 20 ms lag), then constant."""
+        pa, v0 = self._profile[1], self._traj_v
+        dv = v_des - v0
         if pa > 0:
-            speed = min(speed, math.sqrt(2.0 * pa * abs(err)))
-        self._integrate(dt, math.copysign(speed, err), pa if pa > 0 else math.inf)
+            t_ramp = min(dt, abs(dv) / pa)
+            v_end = v0 + math.copysign(pa, dv) * t_ramp
+            self._traj += 0.5 * (v0 + v_end) * t_ramp + v_end * (dt - t_ramp)
+            self._traj_v = v_end
+        else:   # dv/dt = (v_des − v)/LAG
+            decay = math.exp(-dt / LAG_S)
+            self._traj += v_des * dt - dv * LAG_S * (1.0 - decay)
+            self._traj_v = v_des - dv * decay
 
-    def _integrate(self, dt: float, v_des: float, acc: float) -> None:
-        """Move the profile output towards speed ``v_des`` at most ``acc`` ticks/s² for ``dt``."""
-        dv = v_des - self._traj_v
-        self._traj_v += max(-acc * dt, min(acc * dt, dv))
-        self._traj += self._traj_v * dt
-        if self.measured is None:
-            self.motor_ticks, self.velocity_ticks_s = self._traj, self._traj_v
+    def _run_position(self, dt: float, goal: float, v_max: float) -> None:
+        """The profile generator towards ``goal`` (ticks, motor frame) for ``dt`` s."""
+        left = dt
+        for _ in range(_MAX_SEGMENTS):
+            if left <= 0.0:
+                return
+            left -= self._position_segment(left, goal, v_max)
+        self._traj, self._traj_v = goal, 0.0   # seconds of braking behind: it has arrived
+
+    def _position_segment(self, left: float, goal: float, v_max: float) -> float:
+        """Advance the profile output by one piece of motion of at most ``left`` s, exactly
+        where the piece has a closed form; returns the time it took, s."""
+        pv, pa = self._profile
+        v_cap = min(pv if pv > 0 else v_max, v_max)
+        err = goal - self._traj
+        e, sgn = abs(err), math.copysign(1.0, err)
+        if e < _SETTLED_TICKS and abs(self._traj_v) < _SETTLED_TICKS:
+            self._traj, self._traj_v = goal, 0.0   # at rest on the goal: nothing to integrate
+            return left
+        if pa <= 0:   # no acceleration limit: speed min(e/LAG, v_cap) at once
+            if e > v_cap * LAG_S:   # cruise until the lag takes over
+                t = min(left, (e - v_cap * LAG_S) / v_cap)
+                if t > 0.0:
+                    self._traj += sgn * v_cap * t
+                    self._traj_v = sgn * v_cap
+                    return t
+            decay = math.exp(-left / LAG_S)   # de/dt = −e/LAG
+            self._traj = goal - err * decay
+            self._traj_v = err * decay / LAG_S
+            return left
+        if abs(self._traj_v - sgn * v_cap) < 1e-9:   # cruising at the cap: until braking
+            t = min(left, (e - max(v_cap * LAG_S, v_cap * v_cap / (2.0 * pa))) / v_cap)
+            if t > _MAX_STEP_S:
+                self._traj += sgn * v_cap * t
+                return t
+        t = min(left, _MAX_STEP_S)
+        speed = min(e / LAG_S, v_cap, math.sqrt(2.0 * pa * e))
+        dv = sgn * speed - self._traj_v
+        self._traj_v += max(-pa * t, min(pa * t, dv))
+        self._traj += self._traj_v * t
+        return t
 
     def _update_present(self, accel_ticks_s2: float, dt: float) -> None:
         spec = self.spec

@@ -11,7 +11,46 @@ from pathlib import Path
 from inbetween.planner import PlannerError
 
 __all__ = ["add_arm_arguments", "add_clip_arguments", "add_hardware_argument", "arm_hardware",
-           "load_cli_arm", "parse_ids", "plan_clip", "print_json"]
+           "load_cli_arm", "parse_ids", "plan_clip", "print_json", "raise_priority"]
+
+#: The real-time priority asked for (of 1–99): above every ordinary process, below the
+#: kernel's own real-time threads; the process sleeps most of each cycle.
+RT_PRIORITY = 5
+#: The nice value asked for where real-time scheduling is refused.
+NICE_BOOST = -10
+
+
+def raise_priority(command: str) -> str:
+    """Ask the system to run this process (its calling thread and the threads it starts
+    later) ahead of ordinary work: a servo stream or a bus server descheduled by a busy
+    machine misses its deadlines. Round-robin real-time scheduling at :data:`RT_PRIORITY`
+    (not inherited by child processes), else nice :data:`NICE_BOOST`; where neither is
+    permitted, one line on standard error says so and the command runs as it is.
+
+    Args:
+        command: what the line calls the command (``"play"``).
+
+    Returns:
+        What was granted, in words (``"real-time priority 5"``, ``"nice -10"``, ``"normal
+        priority"``).
+    """
+    import os
+
+    try:
+        policy = os.SCHED_RR | getattr(os, "SCHED_RESET_ON_FORK", 0)
+        os.sched_setscheduler(0, policy, os.sched_param(RT_PRIORITY))
+        return f"real-time priority {RT_PRIORITY}"
+    except (AttributeError, OSError):   # not Linux, or not permitted (no CAP_SYS_NICE)
+        pass
+    try:
+        before = os.nice(0)
+        if os.nice(NICE_BOOST - before) < before:
+            return f"nice {NICE_BOOST}"
+    except (AttributeError, OSError):
+        pass
+    print(f"inbetween {command}: note: runs at normal priority (raising it is not permitted "
+          f"here); on a busy machine its cycles may run late", file=sys.stderr)
+    return "normal priority"
 
 
 def print_json(obj: object) -> None:

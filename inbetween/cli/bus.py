@@ -14,7 +14,7 @@ import argparse
 import json
 import sys
 
-from ._shared import add_arm_arguments, add_hardware_argument, parse_ids
+from ._shared import add_arm_arguments, add_hardware_argument, parse_ids, raise_priority
 
 __all__ = ["add", "run"]
 
@@ -99,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         arm, port = _arm_port(args)
         bus, arm_name = port.bus, arm.name
+    raise_priority("bus")   # before the server's thread starts: it inherits it
     path, stop = serve_pty(bus)
     ids = [s.id for s in bus.servos]
     models = [s.table.model_name for s in bus.servos]

@@ -14,6 +14,7 @@ from ._shared import (
     arm_hardware,
     plan_clip,
     print_json,
+    raise_priority,
 )
 
 __all__ = ["add", "run"]
@@ -65,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
         raise PlannerError(f"--latency-ms {args.latency_ms} outside (0, 1000] ms")
     if not args.max_outage_ms > 0:
         raise PlannerError(f"--max-outage-ms {args.max_outage_ms} must be positive")
+    raise_priority("play")   # planned: from here on the stream's deadlines count
     result = play(
         traj, hardware, arm, port=args.port,
         driver_config=DriverConfig(baud=args.baud, end_state=args.end,

@@ -12,6 +12,7 @@ from ._shared import (
     arm_hardware,
     load_cli_arm,
     print_json,
+    raise_priority,
 )
 
 __all__ = ["add", "run"]
@@ -70,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
             sys.stderr.write(f"\rrecording {elapsed_s:6.1f}{end} s (Ctrl-C stops)")
             sys.stderr.flush()
 
+    raise_priority("record")   # the samples' deadlines count from here
     result = record(
         args.output, hardware, arm, port=args.port,
         driver_config=DriverConfig(baud=args.baud, latency_ms=args.latency_ms),
