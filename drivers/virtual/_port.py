@@ -177,9 +177,9 @@ class _StallMeter:
     field, ns), or where that is not offered, how much later than asked its timed waits
     ended (:meth:`woke`)."""
 
-    def __init__(self) -> None:
+    def __init__(self, schedstat: str = "/proc/thread-self/schedstat") -> None:
         try:
-            self._fd: int | None = os.open("/proc/thread-self/schedstat", os.O_RDONLY)
+            self._fd: int | None = os.open(schedstat, os.O_RDONLY)
         except OSError:
             self._fd = None
         self._last_ns = self._run_delay_ns()

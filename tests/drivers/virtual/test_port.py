@@ -4,12 +4,20 @@ read from its termios (the ``inbetween bus --pty`` command: tests/app/cli/test_b
 from __future__ import annotations
 
 import os
+import time
 import tty
 
 import dynamixel_sdk.port_handler as sdk_port
 import pytest
 import serial
-from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, GroupSyncRead, PacketHandler, PortHandler
+from dynamixel_sdk import (
+    COMM_RX_TIMEOUT,
+    COMM_SUCCESS,
+    GroupSyncRead,
+    GroupSyncWrite,
+    PacketHandler,
+    PortHandler,
+)
 
 from inbetween.drivers.dynamixel import baud_index, scan_bauds
 from inbetween.drivers.errors import DriverError
@@ -115,3 +123,57 @@ def test_servos_answer_only_at_their_own_baud_over_the_pty(monkeypatch):
         assert [(b, s.id) for b, s in result.found] == [(57600, 2), (2_000_000, 1)]
     finally:
         stop()
+
+
+def test_a_sync_read_after_a_long_host_silence_is_answered_at_once(monkeypatch):
+    """The issue's reproduction with the SDK as client: torque on six servos, one Sync Write
+    of goals, 1.2 s of silence (the bus clock jumps: nothing sleeps), then a Sync Read. It
+    is answered with the servos at their goals, and the read after it gets its own answer
+    (a late reply used to slip into it). The deadline is the generous one of the other pty
+    tests (a busy machine stalls the server's thread); that the catch-up costs no more after
+    a long silence than after a short one, whatever the machine, is
+    ``test_servo.test_catching_up_a_long_silence_costs_what_a_short_one_does``."""
+    monkeypatch.setattr(sdk_port, "LATENCY_TIMER", 50)
+    offset = [0.0]
+    servos = [VirtualServo("xm430_w350", i, baud_index=3) for i in range(1, 7)]
+    bus = VirtualBus(servos, clock=lambda: time.monotonic() + offset[0], wire_timing=True)
+    path, stop = serve_pty(bus)
+    try:
+        port = PortHandler(path)
+        assert port.openPort() and port.setBaudRate(1_000_000)
+        ph = PacketHandler(2.0)
+        for i in range(1, 7):
+            assert ph.write1ByteTxRx(port, i, 64, 1)[0] == COMM_SUCCESS
+        sw = GroupSyncWrite(port, ph, 116, 4)
+        for i in range(1, 7):
+            sw.addParam(i, list((2048 + 300 * i).to_bytes(4, "little")))
+        assert sw.txPacket() == COMM_SUCCESS
+        offset[0] += 1.2
+        sr = GroupSyncRead(port, ph, 132, 4)
+        for i in range(1, 7):
+            sr.addParam(i)
+        assert sr.txRxPacket() == COMM_SUCCESS
+        assert [sr.getData(i, 132, 4) for i in range(1, 7)] == [2048 + 300 * i
+                                                               for i in range(1, 7)]
+        assert ph.read1ByteTxRx(port, 1, 70) == (0, COMM_SUCCESS, 0)   # its own answer
+        port.closePort()
+    finally:
+        stop()
+
+
+def test_the_server_excuses_its_own_hold_ups_from_the_watchdog():
+    """A descheduled server finds the host's bytes late: its run-queue wait (or, where the
+    system does not tell it, how late its timed waits ended) is excused before it passes
+    them on, so a host that wrote in time does not trip the Bus Watchdog."""
+    from inbetween.drivers.virtual._port import _StallMeter
+
+    meter = _StallMeter()
+    assert meter.take() >= 0.0
+    x = sum(i * i for i in range(200_000))   # some work: run-queue time never goes back
+    assert x > 0 and meter.take() >= 0.0
+    meter.close()
+    blind = _StallMeter("/nonexistent/schedstat")   # where the system does not tell
+    blind.woke(0.05, 0.12)
+    blind.woke(0.05, 0.04)        # woken early (bytes came): not late
+    assert blind.take() == pytest.approx(0.07) and blind.take() == 0.0
+    blind.close()

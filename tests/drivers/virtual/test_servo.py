@@ -108,3 +108,66 @@ def test_temperature_rises_and_overheating_shuts_down():
     assert s.get("Present Temperature") > t0 + 20
     assert s.get("Hardware Error Status") & 0x04 and s.get("Torque Enable") == 0
     assert 118 <= ph.read2ByteTxRx(port, 1, 144)[0] <= 122   # 12 V ± noise
+
+
+def _catch_up_segments(monkeypatch, pause_s):
+    """How many pieces of motion six servos' catch-up over ``pause_s`` s of host silence
+    took (torque on, goals 300–1800 ticks away, no profile), and where they ended."""
+    from inbetween.drivers.virtual._servo import VirtualServo as Servo
+
+    count = [0]
+    piece = Servo._position_segment
+
+    def counted(self, *a):
+        count[0] += 1
+        return piece(self, *a)
+
+    monkeypatch.setattr(Servo, "_position_segment", counted)
+    bus, port, ph, clock = make(("xm430_w350",) * 6)
+    for i in range(1, 7):
+        ph.write1ByteTxRx(port, i, TORQUE, 1)
+        ph.write4ByteTxRx(port, i, GOAL, 2048 + 300 * i)
+    count[0] = 0
+    clock.t += pause_s
+    bus.advance()
+    return count[0], [s.get("Present Position") for s in bus.servos]
+
+
+def test_catching_up_a_long_silence_costs_what_a_short_one_does(monkeypatch):
+    """A real servo answers at once however long the host was silent: the emulation's
+    catch-up is in closed form (cruise, the lag's approach, rest), so a minute of silence
+    costs no more pieces than 50 ms (they used to be up to 1000 sub-steps per servo)."""
+    short, _ = _catch_up_segments(monkeypatch, 0.05)
+    long, at = _catch_up_segments(monkeypatch, 60.0)
+    assert long <= short + 6 * 2 and long <= 6 * 4
+    assert at == [2048 + 300 * i for i in range(1, 7)]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_one_long_catch_up_moves_as_many_short_ones(seed):
+    """Independent of how often the host asks, the motion is the same: one advance over a
+    seeded random span agrees with 1 ms advances over it, within a tick (profiles with and
+    without acceleration, position and velocity mode)."""
+    rng = np.random.default_rng(seed)
+    pv, pa = int(rng.choice([0, 40, 200])), int(rng.choice([0, 5, 60]))
+    mode = 1 if seed % 3 == 2 else 3
+    goal, velocity = int(rng.integers(0, 4096)), int(rng.integers(-150, 150))
+    span_s = float(rng.uniform(0.05, 1.5))
+    ends = []
+    for step_s in (span_s, 0.001):
+        bus, port, ph, clock = make()
+        s = bus.servo(1)
+        ph.write1ByteTxRx(port, 1, 11, mode)
+        ph.write1ByteTxRx(port, 1, TORQUE, 1)
+        ph.write4ByteTxRx(port, 1, 112, pv)
+        ph.write4ByteTxRx(port, 1, 108, pa)
+        if mode == 1:
+            ph.write4ByteTxRx(port, 1, 104, velocity & 0xFFFFFFFF)
+        else:
+            ph.write4ByteTxRx(port, 1, GOAL, goal)
+        t0 = clock.t
+        for k in range(1, round(span_s / step_s) + 1):
+            s.advance(t0 + min(span_s, k * step_s))
+        s.advance(t0 + span_s)
+        ends.append(s.motor_ticks)
+    assert ends[0] == pytest.approx(ends[1], abs=1.0)
