@@ -279,9 +279,21 @@ class DynamixelArm:
         write_item(self.port, self.ph, self.port_name, servo_id, table, name, value)
 
     def _read(self, servo_id: int, table: ControlTable, name: str, signed: bool = False, *,
-              confirm: bool = False, patient: bool = True) -> int:
+              confirm: bool = False, patient: bool = True, drift_per_s: float = 0.0) -> int:
         return read_item(self.port, self.ph, self.port_name, servo_id, table, name, signed,
-                         confirm=confirm, patient=patient)
+                         confirm=confirm, patient=patient, drift_per_s=drift_per_s)
+
+    def _present_ticks(self, servo_id: int, table: ControlTable, j: int) -> int:
+        """Servo ``servo_id``'s Present Position (it drives joint ``j``), from two answers that
+        agree within what the joint's speed limit lets it move between them (a limp arm
+        sags, a held one moves)."""
+        return self._read(servo_id, table, "Present Position", signed=True, confirm=True,
+                          drift_per_s=self._ticks_per_s(j))
+
+    def _ticks_per_s(self, j: int) -> float:
+        """Joint ``j``'s speed limit in its servo's ticks/s (0 where the limit is unknown)."""
+        v = float(self.velocity_limit[j] * abs(self._scale[j]))
+        return v if math.isfinite(v) else 0.0
 
     def _each(self, action: Callable[[int, ControlTable], None]) -> None:
         for servo_id, table in zip(self.ids, self.tables, strict=True):
@@ -294,7 +306,7 @@ class DynamixelArm:
         every = (*self.servos, *self.shadows)
         return scan_port(self.port, self.ph, self.port_name,
                          ids if ids is not None else tuple(s.id for s in every),
-                         expected={s.id: s.model for s in every})
+                         expected={s.id: s.model for s in every}, patient=True)
 
     def prepare(self) -> None:
         """Torque off; return delay; the round trip measured and the read deadline sized
@@ -376,9 +388,9 @@ class DynamixelArm:
             self._write(sh.id, table, "Profile Acceleration", period_ms // 4)
             self._write(sh.id, table, "Profile Velocity", period_ms)
             self._write(sh.id, table, "Secondary(Shadow) ID", first.id)
-            ticks = self._read(sh.id, table, "Present Position", signed=True, confirm=True)
-            lead = self._read(first.id, self.tables[self.ids.index(first.id)],
-                              "Present Position", signed=True, confirm=True)
+            j = self.ids.index(first.id)
+            ticks = self._present_ticks(sh.id, table, j)
+            lead = self._present_ticks(first.id, self.tables[j], j)
             if abs(ticks - lead) > SHADOW_AGREEMENT_TICKS:
                 raise DriverError(
                     f"{self.port_name}: servo ID {sh.id} (the shadow of ID {first.id}, joint "
@@ -485,19 +497,21 @@ class DynamixelArm:
 
     def read_state_confirmed(self, tolerance_rad: float = POSE_AGREE_RAD) -> Feedback:
         """The present pose from two complete reads that agree within ``tolerance_rad``
-        (rad, every joint), read at most ``CONFIRM_READS`` times: what a move may start
-        from (a reply of another request cannot set it alone). An Alert bit is a hardware
+        (rad, every joint) and what the joint's speed limit lets it move between them (a
+        limp arm sags, a held one moves), read at most ``CONFIRM_READS`` times: what a move
+        may start from (a reply of another request cannot set it alone). An Alert bit is a hardware
         error only when the servo's Hardware Error Status then says so; otherwise that read
         was a bad reply.
 
         Args:
-            tolerance_rad: the largest difference between the two reads, rad.
+            tolerance_rad: the largest difference between two reads at once, rad.
 
         Returns:
             The second of the two agreeing reads.
         """
         last: Feedback | None = None
         fb: Feedback | None = None
+        speed = np.where(np.isfinite(self.velocity_limit), self.velocity_limit, 0.0)
         for k in range(CONFIRM_READS):
             with self.port.patient(patience_ms(k)):   # not a stream's cycle: wait for it
                 fb = self.read_state()
@@ -512,8 +526,9 @@ class DynamixelArm:
                 continue
             if not fb.ok:
                 continue
-            if last is not None and np.max(np.abs(fb.position_rad - last.position_rad),
-                                           initial=0.0) <= tolerance_rad:
+            if last is not None and np.all(np.abs(fb.position_rad - last.position_rad)
+                                           <= tolerance_rad + speed * max(0.0, fb.time_s
+                                                                          - last.time_s)):
                 return fb
             last = fb
         why = fb.message(self.joint_names) if fb is not None and not fb.ok else \
@@ -601,7 +616,7 @@ class DynamixelArm:
                 break
             self.sleep(0.01)
         self.restore_read(servo_id)
-        present = self._read(servo_id, table, "Present Position", signed=True, confirm=True)
+        present = self._present_ticks(servo_id, table, j)
         self._write(servo_id, table, "Goal Position", present)
         if self.torque_on:
             self._write(servo_id, table, "Torque Enable", 1)

@@ -26,6 +26,8 @@ from ._sdk_port import (
     SerialLike,
     new_port,
     open_port,
+    patience_ms,
+    patient_port,
     port_label,
     read_bytes,
     set_latency_timer,
@@ -105,7 +107,7 @@ class ScanResult:
 
 def scan_port(port: dynamixel_sdk.PortHandler, ph: dynamixel_sdk.PacketHandler,
               port_name: str, ids: Sequence[int], expected: dict[int, str] | None = None,
-              tries: int = 3) -> ScanResult:
+              tries: int = 3, *, patient: bool = False) -> ScanResult:
     """Ping every ID in ``ids`` on an open SDK port (up to ``tries`` times each, so that one
     lost reply does not make a servo "missing"); compare with ``expected`` ``{id: model}``.
 
@@ -118,6 +120,9 @@ def scan_port(port: dynamixel_sdk.PortHandler, ph: dynamixel_sdk.PacketHandler,
         ids: the servo IDs to ping.
         expected: ``{servo ID: model name}`` of the hardware map (None: no comparison).
         tries: pings per ID before it counts as silent.
+        patient: each try more patient than the last (``PATIENT_MS``, for the servos a
+            prepare expects: a ping lost to a busy machine must not make one "missing"); False:
+            the port's own deadline (a sweep, where most IDs are absent).
 
     Returns:
         What answered, compared with ``expected``.
@@ -127,7 +132,8 @@ def scan_port(port: dynamixel_sdk.PortHandler, ph: dynamixel_sdk.PacketHandler,
     wrong: list[tuple[int, str, str]] = []
     unsure: list[tuple[int, tuple[int, ...]]] = []
     for servo_id in ids:
-        numbers = _agreed(lambda i=servo_id: _model_number(ph, port, i), tries, CONFIRM_READS)
+        numbers = _agreed(lambda k, i=servo_id: _model_number(ph, port, i, k, patient), tries,
+                          CONFIRM_READS)
         if numbers is None:
             continue
         number, seen = numbers
@@ -142,7 +148,8 @@ def scan_port(port: dynamixel_sdk.PortHandler, ph: dynamixel_sdk.PacketHandler,
         firmware = None
         if table is not None and table.has("Firmware Version"):
             address = table.item("Firmware Version").address
-            got = _agreed(lambda i=servo_id, a=address: _byte(ph, port, i, a), tries,
+            got = _agreed(lambda k, i=servo_id, a=address: _byte(ph, port, i, a, k, patient),
+                          tries,
                           CONFIRM_READS)
             firmware = got[0] if got is not None else None
         found.append(FoundServo(servo_id, number, name, firmware))
@@ -162,25 +169,27 @@ def scan_port(port: dynamixel_sdk.PortHandler, ph: dynamixel_sdk.PacketHandler,
 
 
 def _model_number(ph: dynamixel_sdk.PacketHandler, port: dynamixel_sdk.PortHandler,
-                  servo_id: int) -> int | None:
-    number, res, _ = ph.ping(port, servo_id)
+                  servo_id: int, try_index: int, patient: bool) -> int | None:
+    with patient_port(port, patience_ms(try_index) if patient else 0.0):
+        number, res, _ = ph.ping(port, servo_id)
     return number if res == dynamixel_sdk.COMM_SUCCESS else None
 
 
 def _byte(ph: dynamixel_sdk.PacketHandler, port: dynamixel_sdk.PortHandler, servo_id: int,
-          address: int) -> int | None:
-    data, _, _ = read_bytes(port, ph, servo_id, address, 1)
+          address: int, try_index: int, patient: bool) -> int | None:
+    data, _, _ = read_bytes(port, ph, servo_id, address, 1,
+                            try_index=try_index if patient else None)
     return data[0] if data is not None else None
 
 
-def _agreed(read: Callable[[], int | None], tries: int,
+def _agreed(read: Callable[[int], int | None], tries: int,
             budget: int) -> tuple[int | None, tuple[int, ...]] | None:
-    """Call ``read`` (None: no answer) until two answers agree: ``(value, answers seen)``;
-    ``(None, answers)`` when ``budget`` calls found no two that agree; None when the first
-    ``tries`` calls got no answer at all (nobody there)."""
+    """Call ``read(try index)`` (None: no answer) until two answers agree: ``(value, answers
+    seen)``; ``(None, answers)`` when ``budget`` calls found no two that agree; None when the
+    first ``tries`` calls got no answer at all (nobody there)."""
     seen: list[int] = []
     for k in range(max(budget, tries)):
-        value = read()
+        value = read(k)
         if value is None:
             if not seen and k + 1 >= tries:
                 return None

@@ -15,6 +15,7 @@ before it moves anything).
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from collections.abc import Callable, Iterator
 from typing import Protocol
@@ -37,6 +38,7 @@ __all__ = [
     "new_port",
     "open_port",
     "patience_ms",
+    "patient_port",
     "port_label",
     "read_bytes",
     "read_item",
@@ -271,7 +273,8 @@ def patience_ms(try_index: int) -> float:
     return PATIENT_MS[min(try_index, len(PATIENT_MS) - 1)]
 
 
-def _patient(ph: dynamixel_sdk.PortHandler, least_ms: float) -> contextlib.AbstractContextManager:
+def patient_port(ph: dynamixel_sdk.PortHandler,
+                 least_ms: float) -> contextlib.AbstractContextManager:
     """``ph.patient(least_ms)``; nothing for the SDK's own PortHandler (its deadline stands)."""
     return ph.patient(least_ms) if isinstance(ph, SdkPort) else contextlib.nullcontext()
 
@@ -286,7 +289,7 @@ def write_item(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, ser
     fn = {1: packets.write1ByteTxRx, 2: packets.write2ByteTxRx, 4: packets.write4ByteTxRx}[it.size]
     raw = int(value) & ((1 << (8 * it.size)) - 1)
     for k in range(TRIES):
-        with _patient(ph, patience_ms(k)):
+        with patient_port(ph, patience_ms(k)):
             res, err = fn(ph, servo_id, it.address, raw)
         if res == dynamixel_sdk.COMM_SUCCESS:
             break
@@ -301,7 +304,7 @@ def write_bytes(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, se
     reads agree with it (asked again when a reply is lost); a DriverError names the port
     ``name``, the servo ID and ``what`` was written."""
     for k in range(TRIES):
-        with _patient(ph, patience_ms(k)):
+        with patient_port(ph, patience_ms(k)):
             res, err = packets.writeTxRx(ph, servo_id, address, len(data), list(data))
         if res == dynamixel_sdk.COMM_SUCCESS:
             break
@@ -327,23 +330,31 @@ def read_bytes(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, servo_id: int,
     first) of a setup exchange, or at the port's own deadline (``None``: a read between a
     stream's cycles): ``(data, result, error)``; ``data`` is None unless the servo answered
     with exactly that many bytes and no error number."""
-    with _patient(ph, 0.0 if try_index is None else patience_ms(try_index)):
+    with patient_port(ph, 0.0 if try_index is None else patience_ms(try_index)):
         data, res, err = packets.readTxRx(ph, servo_id, address, length)
     if res != dynamixel_sdk.COMM_SUCCESS or (err & 0x7F) or len(data) != length:
         return None, res, err
     return bytes(data), res, err
 
 
+def _agree(a: int, b: int, drift: float) -> bool:
+    """Two answers agree: equal, or within ``drift`` (what the value can have moved between
+    them) and one for rounding."""
+    return a == b or (drift > 0 and abs(a - b) <= drift + 1)
+
+
 def read_item(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, servo_id: int,
               table: ControlTable, item: str, signed: bool = False, *,
-              confirm: bool = False, patient: bool = True) -> int:
+              confirm: bool = False, patient: bool = True, drift_per_s: float = 0.0) -> int:
     """Read one item of one servo (raw units, two's complement when ``signed``).
 
     Without ``confirm`` the first good answer is taken (asked ``TRIES`` times); with it, the
     value is taken only when two answers agree, asked at most ``CONFIRM_READS`` times: a
     reply that slipped past the matching (the same ID and length as the answer, from an
-    earlier request) cannot set it alone. A DriverError names the port ``name``, the servo
-    ID, the item and what went wrong.
+    earlier request) cannot set it alone. A value that may change between the reads (the
+    present position of an arm that sags or is moved by hand) agrees when the two differ by
+    no more than ``drift_per_s`` × the time between them, plus one for rounding. A
+    DriverError names the port ``name``, the servo ID, the item and what went wrong.
 
     Args:
         ph: the open port.
@@ -356,12 +367,16 @@ def read_item(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, serv
         confirm: require two agreeing reads.
         patient: each try more patient than the last (:data:`PATIENT_MS`); False: at the
             port's own deadline (a read between a stream's cycles).
+        drift_per_s: how fast the value can change, units/s (a servo's speed limit in
+            ticks/s for its Present Position); 0: two answers must be equal.
 
     Returns:
         The value.
     """
     it = table.item(item)
+    clock = ph.clock if isinstance(ph, SdkPort) else time.monotonic
     seen: list[int] = []
+    seen_s = -math.inf
     res, err = dynamixel_sdk.COMM_SUCCESS, 0
     for k in range(CONFIRM_READS if confirm else TRIES):
         data, res, err = read_bytes(ph, packets, servo_id, it.address, it.size,
@@ -370,10 +385,11 @@ def read_item(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, serv
             break   # the servo's complaint: asking again gets the same
         if data is None:
             continue
-        value = int.from_bytes(data, "little", signed=signed)
-        if not confirm or (seen and seen[-1] == value):
+        value, at_s = int.from_bytes(data, "little", signed=signed), clock()
+        if not confirm or (seen and _agree(seen[-1], value, drift_per_s * (at_s - seen_s))):
             return value
         seen.append(value)
+        seen_s = at_s
     if len(seen) > 1:
         raise DriverError(f"{name}: servo ID {servo_id}: read {item}: no two of "
                           f"{CONFIRM_READS} answers agree ({', '.join(map(str, seen))})")

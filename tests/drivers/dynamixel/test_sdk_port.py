@@ -128,3 +128,67 @@ def test_a_setup_read_gives_up_after_its_most_patient_try():
         read_item(port, packets, "slow", 1, table, "Firmware Version")
     waited_ms = (time.monotonic() - t0) * 1e3
     assert waited_ms >= sum(PATIENT_MS[:3]) - 1.0   # every try waited its least deadline
+
+
+class _SteppedSerial:
+    """A port onto the virtual bus whose every request is written ``step_s`` later on the
+    simulated clock than the last (the servo moves between the reads); a read that finds
+    nothing waits 1 ms (a deadline passes)."""
+
+    def __init__(self, ser, clock, step_s: float) -> None:  # noqa: ANN001
+        self._ser, self._clock, self.step_s = ser, clock, step_s
+
+    def __getattr__(self, name):  # noqa: ANN001, ANN204
+        return getattr(self._ser, name)
+
+    def write(self, data):  # noqa: ANN001, ANN201
+        self._clock.t += self.step_s
+        return self._ser.write(data)
+
+    def read(self, size: int = 1) -> bytes:
+        got = self._ser.read(size)
+        if not got:
+            self._clock.t += 0.001
+        return got
+
+
+def _moving_servo(ticks_s: float):  # noqa: ANN202
+    """``(port, packets, table, bus)``: one XM430 turning at about ``ticks_s`` ticks/s
+    (velocity mode), each request 20 ms after the last on a simulated clock."""
+    from virtual_rig import FakeClock
+
+    clock = FakeClock()
+    bus = VirtualBus([VirtualServo("xm430_w350", 1, baud_index=3)], clock=clock)
+    s = bus.servo(1)
+    s.set("Operating Mode", 1)
+    s.set("Torque Enable", 1)
+    s.set("Goal Velocity", round(ticks_s / (0.229 * 4096 / 60)))
+    port = new_port(_SteppedSerial(VirtualSerial(bus), clock, 0.02), "moving")
+    port.clock = clock
+    assert port.setBaudRate(1_000_000)
+    return port, MatchedPacketHandler(), load_control_table("xm430_w350"), bus
+
+
+def test_a_moving_servo_s_position_is_confirmed_within_its_speed_times_the_interval():
+    """Prepare reads the present pose of an arm that may sag or be held: two answers agree
+    when they differ by no more than the speed limit × the time between them (+1 tick);
+    equal answers are demanded only of a value that cannot move."""
+    port, packets, table, _ = _moving_servo(300.0)   # ~6 ticks between reads
+    with pytest.raises(DriverError, match="no two of 6 answers agree"):
+        read_item(port, packets, "moving", 1, table, "Present Position", signed=True,
+                  confirm=True)
+    got = read_item(port, packets, "moving", 1, table, "Present Position", signed=True,
+                    confirm=True, drift_per_s=400.0)
+    assert got > 2048
+
+
+def test_a_confirmed_moving_position_still_refuses_another_request_s_reply():
+    """A reply of another request (here: a read of Present Velocity held back until the
+    next reply, so it arrives as the first answer) is far outside what the servo can move:
+    it does not agree with the next answer, and the value taken is a position."""
+    port, packets, table, bus = _moving_servo(300.0)
+    bus.inject(Fault("late", servo_id=1, count=1))   # held: read as the next answer
+    read_bytes(port, packets, 1, table.item("Present Velocity").address, 4, try_index=None)
+    got = read_item(port, packets, "moving", 1, table, "Present Position", signed=True,
+                    confirm=True, drift_per_s=400.0)
+    assert abs(got - bus.servo(1).get("Present Position")) <= 10
