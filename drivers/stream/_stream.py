@@ -197,6 +197,28 @@ class _Run:
         self._kind = ["silent"] * n      # what each servo's last failure was
         self._what = [""] * n
         self._none = np.zeros(n, dtype=bool)
+        self.last_sent_s = math.nan   # when the host last sent goals, s (the arm's clock)
+        self.longest_gap_s = 0.0      # the longest the host went without sending, s
+        self.gap_cycle = -1           # the cycle that ended that gap
+
+    def sent(self, now_s: float, cycle: int) -> None:
+        """The host sent this cycle's goals at ``now_s`` (s): the gaps the watchdog sees."""
+        gap = now_s - self.last_sent_s
+        if gap > self.longest_gap_s:
+            self.longest_gap_s, self.gap_cycle = gap, cycle
+        self.last_sent_s = now_s
+
+    def who_was_late(self) -> str:
+        """Whether the host or the bus was late, in words, for a tripped watchdog: the host
+        knows when it sent; a gap shorter than the watchdog means the bus (or the far end of
+        its port: a descheduled server, a stalled adapter) held the instructions back."""
+        wd_s = self.arm.watchdog_ms / 1e3
+        gap_ms = self.longest_gap_s * 1e3
+        if self.longest_gap_s > wd_s:
+            return (f"the host was late: it sent nothing for {gap_ms:.0f} ms before cycle "
+                    f"{self.gap_cycle}")
+        return (f"the host was not late (its goals at most {gap_ms:.0f} ms apart): the bus "
+                f"or the far end of its port held them back")
 
     def new_budget(self, t0_s: float) -> FailureBudget:
         """A fresh budget whose servos were last read at ``t0_s``, s."""
@@ -348,8 +370,9 @@ class _Run:
                     found.append(other)
             except DriverError:
                 continue
+        late = self.who_was_late()
         for i in sorted(found, key=arm.ids.index):
-            self._fault("watchdog", arm.watchdog_fault_text(i), i, cycle)
+            self._fault("watchdog", f"{arm.watchdog_fault_text(i)}; {late}", i, cycle)
         return True
 
 
@@ -436,6 +459,7 @@ def stream(
                     if run._over(run.budget.cycle(~run._none, now), k):
                         break
                     sent = q
+                run.sent(now, k)
                 jitter.append(now - deadline)
                 send_times.append(now)
                 measured = None

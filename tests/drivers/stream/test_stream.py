@@ -149,7 +149,8 @@ def test_a_stalled_host_trips_every_watchdog_and_the_stop_names_every_servo(tmp_
         assert fault.kind == "watchdog" and fault.joint == rig.arm.joint_of(fault.servo_id)
         text = (f"servo ID {fault.servo_id} (joint {fault.joint}): bus watchdog tripped (no "
                 f"instruction for more than 100 ms); the servo stopped")
-        assert fault.message == text and text in summary.message
+        assert fault.message.startswith(text) and text in summary.message
+        assert "; the host was late: it sent nothing for " in fault.message   # it stalled
     assert summary.message.startswith(f"stopped at cycle {summary.faults[0].cycle}: ")
     # Found within one round of the poll after the stall (6 servos, one every 0.1/6 s).
     assert summary.cycles < 0.9 * RATE
@@ -160,6 +161,29 @@ def test_a_stalled_host_trips_every_watchdog_and_the_stop_names_every_servo(tmp_
     torque = [rig.bus.servo(i).get("Torque Enable") for i in rig.arm.ids]
     assert torque == ([0] * 6 if end == "limp" else [1] * 6)
     assert [rig.bus.servo(i).get("Bus Watchdog") for i in rig.arm.ids] == [0] * 6
+
+
+def test_a_watchdog_tripped_by_a_late_bus_says_the_host_was_not_late():
+    """The host knows when it sent: when a servo's watchdog trips although the host's goals
+    were never further apart than the watchdog, the stop says the bus was late (here the
+    bus loses 300 ms of the host's instructions, as a descheduled server of a pty would), on
+    simulated time."""
+    rig = _sim_rig(config=DriverConfig(watchdog_s=0.1))
+    held: list[bool] = []
+
+    def progress(phase, elapsed, total):  # noqa: ANN001, ANN202
+        if elapsed > 0.1 and not held:
+            held.append(True)
+            for s in rig.bus.servos:
+                s.last_instruction_s -= 0.3
+
+    summary = stream(rig.arm, _wave(1.0), StreamConfig(rate_hz=RATE, error_poll_s=0.1),
+                     progress=progress)
+    assert summary.stop_reason == "fault" and summary.faults
+    for fault in summary.faults:
+        assert fault.kind == "watchdog"
+        assert "; the host was not late (its goals at most " in fault.message
+        assert "the bus or the far end of its port held them back" in fault.message
 
 
 def test_a_normal_stream_with_the_watchdog_armed_polls_it_and_never_trips():
