@@ -39,7 +39,13 @@ from ._config import DriverConfig, EndReport
 from ._control_table import CURRENT_UNIT_A, ControlTable, Item, load_control_table
 from ._cycle_read import ReadPlan, plan_read
 from ._replies import MatchedPacketHandler
-from ._round_trip import CycleFigures, RoundTrip, cycle_figures, measure_round_trip
+from ._round_trip import (
+    CycleFigures,
+    RoundTrip,
+    cycle_figures,
+    measure_round_trip,
+    read_wire_ms,
+)
 from ._scan import ScanResult, scan_port
 from ._sdk_port import (
     CONFIRM_READS,
@@ -406,15 +412,19 @@ class DynamixelArm:
             allowance = latency = cfg.latency_ms
             how = f"allowance {allowance:.2f} ms beyond the wire (given)"
         else:
-            rt = measure_round_trip(port, self.ph, self.ids, pings_per_servo=cfg.round_trip_pings,
-                                    margin=cfg.deadline_margin)
+            read = self._reader
+            rt = measure_round_trip(
+                port, self.ph, self.ids, pings_per_servo=cfg.round_trip_pings,
+                margin=cfg.deadline_margin, cycle_read=lambda: read.read().ok,
+                cycle_read_wire_ms=self._read_wire_ms())
             if not rt.answered:
                 raise DriverError(f"{self.port_name}: no servo answered any of {rt.pings} pings")
             self.round_trip = rt
             allowance, latency = rt.allowance_ms, rt.latency_p99_ms
             how = (f"round trip p50 {rt.rtt_p50_ms:.2f} / p99 {rt.rtt_p99_ms:.2f} ms over "
-                   f"{rt.answered} pings ({rt.pings - rt.answered} lost); allowance "
-                   f"{allowance:.2f} ms beyond the wire")
+                   f"{rt.answered} pings ({rt.pings - rt.answered} lost), the cycle's read p99 "
+                   f"{rt.read_latency_p99_ms:.2f} ms beyond its wire over {rt.reads_answered} "
+                   f"of {rt.reads}; allowance {allowance:.2f} ms beyond the wire")
         port.allowance_ms = allowance
         read = self._reader
         self.cycle = cycle_figures(
@@ -431,6 +441,13 @@ class DynamixelArm:
                 f"{self.port_name}: without low-latency mode a USB adapter may hold each reply "
                 f"for its latency timer (16 ms on FTDI by default); with {adds} streams above "
                 f"{self.cycle.max_rate_hz:.0f} Hz run late")
+
+    def _read_wire_ms(self) -> float:
+        """The cycle's read alone (request and replies) on the wire with the return delays,
+        ms."""
+        return read_wire_ms(len(self.ids), self._reader.length, fast=self._reader.fast,
+                            tx_ms_per_byte=self.port.tx_time_per_byte,
+                            return_delay_ms=self.port.return_delay_ms)
 
     def _tighten_limits(self, j: int, servo_id: int, table: ControlTable) -> None:
         lo_t = self._read(servo_id, table, "Min Position Limit", signed=True, confirm=True)

@@ -14,7 +14,7 @@ the highest rate at which a cycle (goals out, feedback in) fits its period.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import dynamixel_sdk
@@ -22,7 +22,7 @@ import numpy as np
 
 from ._sdk_port import SdkPort
 
-__all__ = ["CycleFigures", "RoundTrip", "cycle_figures", "measure_round_trip"]
+__all__ = ["CycleFigures", "RoundTrip", "cycle_figures", "measure_round_trip", "read_wire_ms"]
 
 _PING_BYTES = 10 + 14          # a Ping and its status (model L/H, firmware)
 _MEASURE_DEADLINE_MS = 100.0   # a reply later than this counts as lost, not as a sample
@@ -43,6 +43,10 @@ class RoundTrip:
         floor_ms: the least allowance, ms.
         allowance_ms: ``max(margin × latency_p99_ms, floor_ms)``: a read's deadline beyond
             its wire time and return delays, ms.
+        reads, reads_answered: the cycle's own reads timed (a responder may answer a Sync
+            Read of six servos far slower than a ping), and how many were answered.
+        read_latency_p99_ms: the 99th percentile of those reads less their wire time and
+            return delays, ms (NaN: none timed); ``latency_p99_ms`` is the larger of the two.
     """
 
     pings: int
@@ -54,15 +58,20 @@ class RoundTrip:
     margin: float
     floor_ms: float
     allowance_ms: float
+    reads: int = 0
+    reads_answered: int = 0
+    read_latency_p99_ms: float = float("nan")
 
 
 def measure_round_trip(port: SdkPort, ph: dynamixel_sdk.PacketHandler, ids: Sequence[int], *,
                        pings_per_servo: int = 20, margin: float = 2.0,
-                       floor_ms: float = 1.0) -> RoundTrip:
-    """Ping each of ``ids`` ``pings_per_servo`` times, round robin, and size the allowance.
+                       floor_ms: float = 1.0, cycle_read: Callable[[], bool] | None = None,
+                       cycle_read_wire_ms: float = 0.0, cycle_reads: int = 10) -> RoundTrip:
+    """Ping each of ``ids`` ``pings_per_servo`` times, round robin, then time
+    ``cycle_reads`` of the read the stream will use, and size the allowance from the slower.
 
-    The pings run with a 100 ms deadline (a slow port is measured, not cut off); the port's
-    own allowance is left as it was.
+    Pings and reads run with a 100 ms deadline (a slow port is measured, not cut off); the
+    port's own allowance is left as it was.
 
     Args:
         port: the open port (its clock times the pings; its ``return_delay_ms`` is
@@ -72,6 +81,10 @@ def measure_round_trip(port: SdkPort, ph: dynamixel_sdk.PacketHandler, ids: Sequ
         pings_per_servo: pings to each servo.
         margin: the factor on the 99th percentile.
         floor_ms: the least allowance, ms.
+        cycle_read: one read of the stream's feedback, True when every servo answered (None:
+            pings only).
+        cycle_read_wire_ms: that read's wire time and return delays, ms.
+        cycle_reads: how many of it to time.
 
     Returns:
         The figures; ``answered`` 0 when nothing answered (the allowance is then the floor).
@@ -90,12 +103,8 @@ def measure_round_trip(port: SdkPort, ph: dynamixel_sdk.PacketHandler, ids: Sequ
                 if res == dynamixel_sdk.COMM_SUCCESS:
                     rtt.append((t1 - t0) * 1e3)
                 else:
-                    # A reply that came after its request gave up (before the measurement,
-                    # at the SDK's short deadline) takes the next ping's place, and that
-                    # ping's own reply then the one after: let the late ones land and drop
-                    # them, so one late reply costs one ping, not every ping after it.
-                    time.sleep(_SETTLE_S)
-                    port.clearPort()
+                    _settle(port)
+        read_ms = _time_reads(port, cycle_read, cycle_reads if rtt else 0)
     finally:
         port.allowance_ms = saved
     if not rtt:
@@ -104,8 +113,48 @@ def measure_round_trip(port: SdkPort, ph: dynamixel_sdk.PacketHandler, ids: Sequ
     wire_ms = port.tx_time_per_byte * _PING_BYTES + port.return_delay_ms
     p50, p99 = (float(x) for x in np.percentile(a, [50, 99]))
     latency = max(0.0, p99 - wire_ms)
+    read_latency = (max(0.0, float(np.percentile(read_ms, 99)) - cycle_read_wire_ms)
+                    if read_ms else np.nan)
+    if read_ms:
+        latency = max(latency, read_latency)
+    n_reads = cycle_reads if cycle_read is not None else 0
     return RoundTrip(sent, len(rtt), p50, p99, float(a.max()), latency, margin, floor_ms,
-                     max(margin * latency, floor_ms))
+                     max(margin * latency, floor_ms), n_reads, len(read_ms), read_latency)
+
+
+def _settle(port: SdkPort) -> None:
+    # A reply that came after its request gave up takes the next request's place: let the
+    # late ones land and drop them, so one late reply costs one sample, not every one after.
+    time.sleep(_SETTLE_S)
+    port.clearPort()
+
+
+def _time_reads(port: SdkPort, read: Callable[[], bool] | None, n: int) -> list[float]:
+    """``n`` calls of ``read`` timed on the port's clock, ms (the answered ones)."""
+    out: list[float] = []
+    for _ in range(n if read is not None else 0):
+        t0 = port.clock()
+        ok = read()
+        t1 = port.clock()
+        if ok:
+            out.append((t1 - t0) * 1e3)
+        else:
+            _settle(port)
+    return out
+
+
+def _read_wire_bytes(n_servos: int, read_bytes: int, fast: bool) -> int:
+    """The bytes of a (Fast) Sync Read's request and its replies."""
+    request = 14 + n_servos
+    return request + (8 + n_servos * (read_bytes + 4) if fast else n_servos * (11 + read_bytes))
+
+
+def read_wire_ms(n_servos: int, read_bytes: int, *, fast: bool, tx_ms_per_byte: float,
+                 return_delay_ms: float) -> float:
+    """A cycle's read alone on the wire (request and replies) with the Return Delay Times, ms
+    (arguments as :func:`cycle_figures`)."""
+    return (tx_ms_per_byte * _read_wire_bytes(n_servos, read_bytes, fast)
+            + n_servos * return_delay_ms)
 
 
 @dataclass(frozen=True)
@@ -144,9 +193,7 @@ def cycle_figures(n_servos: int, goal_bytes: int, read_bytes: int, *, fast: bool
         The figures.
     """
     sync_write = 14 + n_servos * (1 + goal_bytes)
-    request = 14 + n_servos
-    replies = 8 + n_servos * (read_bytes + 4) if fast else n_servos * (11 + read_bytes)
-    wire = tx_ms_per_byte * (sync_write + request + replies)
+    wire = tx_ms_per_byte * (sync_write + _read_wire_bytes(n_servos, read_bytes, fast))
     delays = n_servos * return_delay_ms
     deadline = wire + delays + allowance_ms
     return CycleFigures(wire, deadline, 1e3 / (wire + delays + latency_ms))

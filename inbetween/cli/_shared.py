@@ -23,8 +23,8 @@ NICE_BOOST = -10
 def raise_priority(command: str) -> str:
     """Ask the system to run this process (its calling thread and the threads it starts
     later) ahead of ordinary work: a servo stream or a bus server descheduled by a busy
-    machine misses its deadlines. Round-robin real-time scheduling at :data:`RT_PRIORITY`
-    (not inherited by child processes), else nice :data:`NICE_BOOST`; where neither is
+    machine misses its deadlines. Round-robin real-time scheduling at :data:`RT_PRIORITY`,
+    else nice :data:`NICE_BOOST`; where neither is
     permitted, one line on standard error says so and the command runs as it is.
 
     Args:
@@ -37,8 +37,12 @@ def raise_priority(command: str) -> str:
     import os
 
     try:
-        policy = os.SCHED_RR | getattr(os, "SCHED_RESET_ON_FORK", 0)
-        os.sched_setscheduler(0, policy, os.sched_param(RT_PRIORITY))
+        # Linux schedules threads: every thread now, and those started later inherit it
+        # (not with SCHED_RESET_ON_FORK, which a new thread counts as a fork for)
+        tids = [int(t) for t in os.listdir("/proc/self/task")] if os.path.isdir(
+            "/proc/self/task") else [0]
+        for tid in tids:
+            os.sched_setscheduler(tid, os.SCHED_RR, os.sched_param(RT_PRIORITY))
         return f"real-time priority {RT_PRIORITY}"
     except (AttributeError, OSError):   # not Linux, or not permitted (no CAP_SYS_NICE)
         pass
