@@ -334,3 +334,42 @@ def test_prepare_measures_the_round_trip_and_notes_the_deadline_and_rate():
     given = make_rig(config=DriverConfig(latency_ms=3.0), read_strategy=None)
     assert given.arm.round_trip is None and given.arm.port.allowance_ms == 3.0
     assert given.arm.cycle.max_rate_hz == pytest.approx(1e3 / (2.02 + 3.0))
+
+
+def test_prepare_sizes_the_deadline_from_the_cycle_s_read_not_pings_alone(monkeypatch):
+    """A responder whose Sync Read of six servos answers 4 ms late while its pings answer at
+    once (another emulator, a slow adapter): prepare times the cycle's own read beside the
+    pings and sizes the deadline from the slower, so the stream's reads do not fail (sized
+    from pings it was about 1 ms: every read missed it). Simulated time throughout."""
+    import stream_rig
+    from stream_rig import SimClock, SimSerial
+
+    from inbetween.drivers.dynamixel import Inst
+    from inbetween.drivers.stream import StreamConfig, stream
+    from inbetween.planner import Trajectory
+
+    slow_s = 0.004
+    handle, reply = stream_rig.TruthBus._handle, stream_rig.TruthBus.reply
+
+    def handle_noting(self, ev, now):  # noqa: ANN001, ANN202
+        self.instruction = ev.instruction
+        handle(self, ev, now)
+
+    def reply_slowly(self, s, packet, now):  # noqa: ANN001, ANN202
+        reads = (Inst.SYNC_READ, Inst.FAST_SYNC_READ)
+        reply(self, s, packet, now + (slow_s if getattr(self, "instruction", 0) in reads
+                                      else 0.0))
+
+    monkeypatch.setattr(stream_rig.TruthBus, "_handle", handle_noting)
+    monkeypatch.setattr(stream_rig.TruthBus, "reply", reply_slowly)
+    rig = make_rig(clock=SimClock(), serial=SimSerial)
+    rt = rig.arm.round_trip
+    assert rt.rtt_p99_ms < 1.0 and rt.reads == 10 and rt.reads_answered == 10
+    assert rt.latency_p99_ms == rt.read_latency_p99_ms > 1.0   # pings alone: the 1 ms floor
+    assert rt.allowance_ms == pytest.approx(2 * rt.read_latency_p99_ms)
+    assert rig.arm.port.deadline_ms(0) + rig.arm._read_wire_ms() > slow_s * 1e3
+    t = np.linspace(0.0, 0.5, 51)
+    q = np.tile(rig.arm.home, (51, 1)) + 0.05 * np.sin(t)[:, None]
+    summary = stream(rig.arm, Trajectory.from_positions(t, q, rig.arm.joint_names),
+                     StreamConfig(rate_hz=100.0))
+    assert summary.ok and summary.read_failures == 0, summary.message
