@@ -20,7 +20,10 @@ from inbetween.planner.kinematics import Chain
 __all__ = ["Arm"]
 
 
-def _vector(values: Sequence[float] | np.ndarray | None, n: int, default: float) -> np.ndarray:
+_Values = Sequence[float] | np.ndarray | None
+
+
+def _vector(values: _Values, n: int, default: float) -> np.ndarray:
     if values is None:
         return frozen_array(np.full(n, default))
     out = frozen_array(values).reshape(-1)
@@ -29,7 +32,7 @@ def _vector(values: Sequence[float] | np.ndarray | None, n: int, default: float)
     return out
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Arm:
     """A serial arm as the planner sees it.
 
@@ -56,33 +59,54 @@ class Arm:
     joint_names: tuple[str, ...]
     lower: np.ndarray
     upper: np.ndarray
-    velocity_limit: np.ndarray | None = None
-    acceleration_limit: np.ndarray | None = None
-    effort_limit: np.ndarray | None = None
-    chain: Chain | None = None
-    mjcf_path: str | None = None
-    ee: str | None = None
-    home: np.ndarray | None = None
-    servo_driven: np.ndarray | None = None
-    warnings: tuple[str, ...] = ()
+    velocity_limit: np.ndarray
+    acceleration_limit: np.ndarray
+    effort_limit: np.ndarray
+    chain: Chain | None
+    mjcf_path: str | None
+    ee: str | None
+    home: np.ndarray
+    servo_driven: np.ndarray
+    warnings: tuple[str, ...]
 
-    def __post_init__(self) -> None:
-        n = len(self.joint_names)
-        if len(set(self.joint_names)) != n:
-            raise PlannerError(f"arm {self.name}: joint names repeat: {self.joint_names}")
-        for attr, default in (
-            ("lower", -math.pi),
-            ("upper", math.pi),
-            ("velocity_limit", math.inf),
-            ("acceleration_limit", math.inf),
-            ("effort_limit", math.inf),
-            ("home", 0.0),
+    # An __init__ of its own (init=False above): it takes what a caller may give (sequences,
+    # None for "not known") and stores what the fields say (read-only arrays, one per joint).
+    def __init__(
+        self,
+        name: str,
+        joint_names: Sequence[str],
+        lower: _Values,
+        upper: _Values,
+        velocity_limit: _Values = None,
+        acceleration_limit: _Values = None,
+        effort_limit: _Values = None,
+        chain: Chain | None = None,
+        mjcf_path: str | None = None,
+        ee: str | None = None,
+        home: _Values = None,
+        servo_driven: _Values = None,
+        warnings: Sequence[str] = (),
+    ) -> None:
+        names = tuple(joint_names)
+        n = len(names)
+        if len(set(names)) != n:
+            raise PlannerError(f"arm {name}: joint names repeat: {names}")
+        for attr, value in (
+            ("name", name),
+            ("joint_names", names),
+            ("lower", _vector(lower, n, -math.pi)),
+            ("upper", _vector(upper, n, math.pi)),
+            ("velocity_limit", _vector(velocity_limit, n, math.inf)),
+            ("acceleration_limit", _vector(acceleration_limit, n, math.inf)),
+            ("effort_limit", _vector(effort_limit, n, math.inf)),
+            ("chain", chain),
+            ("mjcf_path", mjcf_path),
+            ("ee", ee),
+            ("home", _vector(home, n, 0.0)),
+            ("servo_driven", frozen_array(_vector(servo_driven, n, 0.0), dtype=bool)),
+            ("warnings", tuple(warnings)),
         ):
-            object.__setattr__(self, attr, _vector(getattr(self, attr), n, default))
-        driven = _vector(self.servo_driven, n, 0.0).astype(bool)
-        driven.flags.writeable = False
-        object.__setattr__(self, "servo_driven", driven)
-        object.__setattr__(self, "warnings", tuple(self.warnings))
+            object.__setattr__(self, attr, value)
         bad = np.flatnonzero(~(self.lower <= self.upper))
         if bad.size:
             j = bad[0]

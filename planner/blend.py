@@ -74,8 +74,11 @@ def as_times(t_s: np.ndarray) -> np.ndarray:
 
 def weight_columns(fn: WeightFn, t: np.ndarray) -> Samples:
     """``fn(t)`` as three ``(n, 1)`` columns ``(w, ẇ, ẅ)``, for ``t`` of shape ``(n,)``."""
+    def column(x: np.ndarray) -> np.ndarray:
+        return np.asarray(x, dtype=float).reshape(t.shape[0], 1)
+
     w, wd, wdd = fn(t)
-    return tuple(np.asarray(x, dtype=float).reshape(t.shape[0], 1) for x in (w, wd, wdd))
+    return column(w), column(wd), column(wdd)
 
 
 @dataclass(frozen=True)
@@ -337,7 +340,12 @@ def to_trajectory(motion: Motion, fps: float, joint_names: Sequence[str] | None 
         A :class:`Trajectory`: ``t (n,)`` s, ``q``, ``qd``, ``qdd`` ``(n, joints)`` in rad,
         rad/s, rad/s².
     """
-    names = tuple(joint_names) if joint_names is not None else tuple(motion.joint_names)
+    if joint_names is None:
+        # a Motion need not name its joints; the built ones (clip motions, blends) do
+        joint_names = getattr(motion, "joint_names", None)
+        if joint_names is None:
+            raise PlannerError("to_trajectory: the motion names no joints; pass joint_names")
+    names = tuple(joint_names)
     t = sample_times(float(motion.duration_s), fps)
     q, qd, qdd = motion.sample(t)
     return Trajectory(t=t, q=q, qd=qd, qdd=qdd, joint_names=names)

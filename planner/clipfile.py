@@ -199,7 +199,8 @@ class _Reader:
         return EffectorKey(
             time_s=self.number(raw["t"], f"{where} t"),
             position_m=self.vector(raw["xyz_m"], f"{where} xyz_m"),
-            rpy=None if rpy_deg is None else tuple(math.radians(a) for a in rpy_deg),
+            rpy=None if rpy_deg is None else (math.radians(rpy_deg[0]), math.radians(rpy_deg[1]),
+                                              math.radians(rpy_deg[2])),
             mode=self.optional(raw, "mode", where, self.text),
             ease=self.optional(raw, "ease", where, self.text),
         )

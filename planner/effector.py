@@ -163,6 +163,8 @@ def effector_path(clip: Clip) -> EffectorPath:
 
 def _chain_columns(arm: Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The arm columns of the chain's joints and their limits, rad, each ``(n_chain,)``."""
+    if arm.chain is None:
+        raise PlannerError(f"arm {arm.name} has no kinematic chain")
     columns = np.array([arm.index(j) for j in arm.chain.joint_names])
     return columns, arm.lower[columns], arm.upper[columns]
 
@@ -179,19 +181,20 @@ def key_solutions(arm: Arm, path: EffectorPath,
     targets = path.world_from_ee(path.times_s)
     seed = np.clip(arm.home[columns], lower, upper)
     for i in range(targets.shape[0]):
-        r = solve(arm.chain, targets[i], q0=seed, lower=lower, upper=upper, mask=mask)
+        r = solve(arm, targets[i], q0=seed, lower=lower, upper=upper, mask=mask)
         yield i, targets[i], r
         if r.success:
             seed = r.q
 
 
 def _task(clip: Clip, arm: Arm, path: EffectorPath) -> str:
-    task = clip.effector.task
+    task = path.track.task
     if not path.oriented:
         return "position"
-    if task == "pose" and arm.chain.n_joints < 6:
+    n_chain = len(_chain_columns(arm)[0])
+    if task == "pose" and n_chain < 6:
         raise PlannerError(
-            f"{clip.source}: effector: arm {arm.name} has {arm.chain.n_joints} joints and cannot "
+            f"{clip.source}: effector: arm {arm.name} has {n_chain} joints and cannot "
             "reach full poses; set task = \"position+pitch\", \"position+axis\" or \"position\""
         )
     return task
@@ -218,7 +221,7 @@ def effector_channels(clip: Clip, arm: Arm):
     columns, lower, upper = _chain_columns(arm)
     path = effector_path(clip)
     task = _task(clip, arm, path)
-    eff = clip.effector
+    eff = path.track
     q = np.empty((len(eff.keys), columns.shape[0]))
     for i, target, r in key_solutions(arm, path, task):
         if not bool(r.success):

@@ -228,7 +228,9 @@ class Chain:
             fixed=np.stack(fixed), joint_from_body=np.stack(j_from_b), body_from_ee=ee_offset,
             axes=np.stack(axes), anchors=np.stack(anchors), q_ref=np.array(refs),
             body_names=tuple(bodies), base=base,
-            ee=ee or (links[-1].name if links else "ee"), lower=lower, upper=upper,
+            ee=ee or (links[-1].name if links else "ee"),
+            lower=None if lower is None else np.asarray(lower, dtype=float),
+            upper=None if upper is None else np.asarray(upper, dtype=float),
         )
 
     def with_base(self, world_from_base: np.ndarray) -> Chain:

@@ -209,8 +209,8 @@ def check_limits(
     if t_start_s is None or t_end_s is None:
         if not isinstance(motion, Trajectory):
             raise PlannerError("check_limits needs t_start_s and t_end_s for a callable motion")
-        t_start_s = motion.t[0] if t_start_s is None else t_start_s
-        t_end_s = motion.t[-1] if t_end_s is None else t_end_s
+        t_start_s = float(motion.t[0]) if t_start_s is None else t_start_s
+        t_end_s = float(motion.t[-1]) if t_end_s is None else t_end_s
     t0, t1 = float(t_start_s), float(t_end_s)
     if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
         raise PlannerError(f"check_limits: span {t0:.6g} s to {t1:.6g} s is empty or not finite")
@@ -237,7 +237,8 @@ def check_limits(
         edges = np.diff(np.concatenate([np.zeros((1, arm.n_joints), bool), exceeded,
                                         np.zeros((1, arm.n_joints), bool)]).astype(np.int8), axis=0)
         for j in range(arm.n_joints):
-            starts, ends = np.flatnonzero(edges[:, j] == 1), np.flatnonzero(edges[:, j] == -1)
+            starts = np.flatnonzero(edges[:, j] == 1).tolist()
+            ends = np.flatnonzero(edges[:, j] == -1).tolist()
             r = ratio[:, j]
             for a, b in zip(starts, ends, strict=True):  # exceeded on samples a .. b-1
                 i = a + int(np.argmax(r[a:b]))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -153,7 +154,8 @@ def plan(clip: Clip, arm: Arm, *, fps: float | None = None,
 
 
 def plan_retimed(
-    clip: Clip, arm: Arm, *, mode: str = "local", strict: bool = False, fps: float | None = None
+    clip: Clip, arm: Arm, *, mode: Literal["local", "uniform"] = "local", strict: bool = False,
+    fps: float | None = None,
 ) -> tuple[Trajectory, RetimeResult]:
     """Plan ``clip`` and stretch its time where it exceeds ``arm``'s speed limits.
 

@@ -127,7 +127,7 @@ def _fit_joint(t, y, slopes, mode, tol, monotone) -> np.ndarray:
     return np.array(keep)
 
 
-def _take(take, joint_names) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, tuple[str, ...]]:
+def _take(take, joint_names) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
     qd = None
     if isinstance(take, Trajectory):
         t, q, names, qd = take.t, take.q, take.joint_names, take.qd
@@ -212,8 +212,8 @@ def reduce_keys(
         kept = _fit_joint(rel, q[:, j], slopes, mode, fit_tol, monotone=True)
         keys = tuple(
             Key(float(rel[i]), float(q[i, j]),
-                tangent_in=float(slopes[i]) if sloped else None,
-                tangent_out=float(slopes[i]) if sloped else None)
+                tangent_in=float(slopes[i]) if slopes is not None else None,
+                tangent_out=float(slopes[i]) if slopes is not None else None)
             for i in kept
         )
         tracks.append(Track(joint=joint, keys=keys, mode=mode))

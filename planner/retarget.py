@@ -235,7 +235,8 @@ def retarget(
         pos = offset + scale * np.asarray(k.position_m, dtype=float)
         rpy = k.rpy
         if rpy is not None and tool_axis_ee is not None:
-            rpy = tuple(float(a) for a in rpy_from_matrix(matrix_from_rpy(np.array(rpy)) @ turn))
+            roll, pitch, yaw = rpy_from_matrix(matrix_from_rpy(np.array(rpy)) @ turn).tolist()
+            rpy = (float(roll), float(pitch), float(yaw))
         keys.append(EffectorKey(k.time_s, (float(pos[0]), float(pos[1]), float(pos[2])), rpy,
                                 k.mode, k.ease))
     new_eff = replace(eff, keys=tuple(keys), task=chosen)
@@ -250,6 +251,6 @@ def _reach(clip: Clip, arm: Arm, task: str) -> tuple[KeyReach, ...]:
     out = []
     for i, target, r in key_solutions(arm, path, task if path.oriented else "position"):
         x, y, z = (float(v) for v in target[:3, 3])
-        out.append(KeyReach(i, clip.effector.keys[i].time_s, (x, y, z), bool(r.success),
+        out.append(KeyReach(i, path.track.keys[i].time_s, (x, y, z), bool(r.success),
                             float(r.position_error_m), float(r.rotation_error_rad), str(r.reason)))
     return tuple(out)

@@ -19,6 +19,7 @@ Interpolate rotations with :func:`slerp` or :func:`squad`, never by blending mat
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "angular_velocity_from_quat_derivative",
@@ -186,7 +187,7 @@ def matrix_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     return np.eye(3) + a * k + b * (k @ k)
 
 
-def matrix_from_axis_angle(axis: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
+def matrix_from_axis_angle(axis: ArrayLike, angle_rad: ArrayLike) -> np.ndarray:
     """Axis ``(..., 3)`` (normalised here) and angle ``(...)`` rad → ``(..., 3, 3)``."""
     a = np.asarray(axis, dtype=float)
     a = a / np.linalg.norm(a, axis=-1, keepdims=True)

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from inbetween.planner.errors import PlannerError
+from inbetween.planner.kinematics import Chain
 
 from . import _analytic as ik_analytic
 from ._analytic import Family
@@ -217,7 +218,7 @@ def chain_info(chain: Any) -> ChainInfo:
     return info
 
 
-def unpack(chain: Any, lower: Any, upper: Any) -> tuple[Any, np.ndarray, np.ndarray]:
+def unpack(chain: Any, lower: Any, upper: Any) -> tuple[Chain, np.ndarray, np.ndarray]:
     """The chain and its limits ``(n,)`` from a ``Chain`` or an ``Arm``.
 
     Limits given here win; else an ``Arm``'s ``lower``/``upper`` (a hardware map may narrow

@@ -30,6 +30,9 @@ __all__ = ["solve_one"]
 _TWO_PI = 2.0 * math.pi
 _Vec = tuple[float, float, float]
 _Mat = tuple[_Vec, _Vec, _Vec]
+_Row = tuple[float, float, float, float]
+#: the top three rows of a 4×4 transform (the last row is 0 0 0 1)
+_Rows = tuple[_Row, _Row, _Row]
 
 
 def _dot(a: _Vec, b: _Vec) -> float:
@@ -53,8 +56,9 @@ def _mtv(m: _Mat, v: _Vec) -> _Vec:
 
 def _mm(a: _Mat, b: _Mat) -> _Mat:
     (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = b
-    return tuple((r0 * b00 + r1 * b10 + r2 * b20, r0 * b01 + r1 * b11 + r2 * b21,
-                  r0 * b02 + r1 * b12 + r2 * b22) for r0, r1, r2 in a)  # type: ignore[return-value]
+    x, y, z = ((r0 * b00 + r1 * b10 + r2 * b20, r0 * b01 + r1 * b11 + r2 * b21,
+                r0 * b02 + r1 * b12 + r2 * b22) for r0, r1, r2 in a)
+    return x, y, z
 
 
 def _t(m: _Mat) -> _Mat:
@@ -82,7 +86,14 @@ def _sp1(axis: _Vec, p: _Vec, q: _Vec) -> float:
 
 
 def _vec(a: np.ndarray) -> _Vec:
-    return tuple(float(x) for x in a)  # type: ignore[return-value]
+    x, y, z = np.asarray(a, dtype=float).tolist()
+    return float(x), float(y), float(z)
+
+
+def _rows(m: np.ndarray) -> _Rows:
+    """The top three rows of the 4×4 transform ``m``, as floats."""
+    r0, r1, r2 = np.asarray(m, dtype=float)[:3].tolist()
+    return (r0[0], r0[1], r0[2], r0[3]), (r1[0], r1[1], r1[2], r1[3]), (r2[0], r2[1], r2[2], r2[3])
 
 
 class _Wrist6:
@@ -100,7 +111,7 @@ class _Wrist6:
         self.ang1 = float(np.arctan2(l1[1], l1[0]))
         self.ang2 = float(np.arctan2(l2[1], l2[0]))
         m = fam.world_from_ee0
-        self.rot_m: _Mat = tuple(_vec(m[i, :3]) for i in range(3))  # type: ignore[assignment]
+        self.rot_m: _Mat = (_vec(m[0, :3]), _vec(m[1, :3]), _vec(m[2, :3]))
         self.end_rel = _vec(fam.end_point - m[:3, 3])
         w3, w4, w5 = (_vec(a) for a in fam.axes[3:6])
         self.w3, self.w4, self.w5, self.u = w3, w4, w5, _vec(fam.wrist_u)
@@ -108,9 +119,8 @@ class _Wrist6:
         self.a4p = _dot(w5, w4)
         self.w34 = _cross(w3, w4)
         self.w34_sq = _dot(self.w34, self.w34)
-        first = np.asarray(chain.world_from_base @ chain.fixed[0])
-        self.first = tuple(_vec(first[i]) for i in range(3))
-        self.fixed = [tuple(_vec(f[i]) for i in range(3)) for f in np.asarray(chain.fixed)[1:]]
+        self.first = _rows(chain.world_from_base @ chain.fixed[0])
+        self.fixed = [_rows(f) for f in np.asarray(chain.fixed)[1:]]
         self.q_ref = tuple(float(x) for x in chain.q_ref)
 
     def fk(self, q: list[float]) -> tuple[_Mat, _Vec]:
@@ -126,9 +136,10 @@ class _Wrist6:
                 rows.append((m0 * f00 + m1 * f10 + r2 * f20, m0 * f01 + m1 * f11 + r2 * f21,
                              m0 * f02 + m1 * f12 + r2 * f22,
                              m0 * f03 + m1 * f13 + r2 * f23 + r3))
-            t = rows  # type: ignore[assignment]
-        rot = tuple((r[0], r[1], r[2]) for r in t)
-        return rot, (t[0][3], t[1][3], t[2][3])  # type: ignore[return-value]
+            a, b, c = rows
+            t = a, b, c
+        (t00, t01, t02, t03), (t10, t11, t12, t13), (t20, t21, t22, t23) = t
+        return ((t00, t01, t02), (t10, t11, t12), (t20, t21, t22)), (t03, t13, t23)
 
 
 _CACHE: weakref.WeakKeyDictionary[Any, _Wrist6] = weakref.WeakKeyDictionary()
@@ -276,7 +287,8 @@ def solve_one(chain: Any, fam: Family, world_from_target: np.ndarray, q0: Any,
             return None
         ref = [min(max(x, a), b) for x, a, b in zip(ref, lo, up)]
     geo = _geometry(chain, fam)
-    rot_t: _Mat = tuple(tuple(row[:3]) for row in t[:3])  # type: ignore[assignment]
+    rot_t: _Mat = ((t[0][0], t[0][1], t[0][2]), (t[1][0], t[1][1], t[1][2]),
+                   (t[2][0], t[2][1], t[2][2]))
     p_t = (t[0][3], t[1][3], t[2][3])
     rot_rel = _mm(rot_t, _t(geo.rot_m))
     q = _nearest(geo, rot_rel, p_t, ref, lo, up)
