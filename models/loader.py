@@ -418,6 +418,7 @@ def load_arm(name_or_path: str | Path, ee: str | None = None,
         ids.append(j)
     limited = np.array([bool(m.jnt_limited[j]) for j in ids[chain.n_joints:]], dtype=bool)
     off_range = np.array([m.jnt_range[j] for j in ids[chain.n_joints:]]).reshape(-1, 2)
+    assert chain.lower is not None and chain.upper is not None  # a Chain fills them (±inf: none)
     lower = np.concatenate([chain.lower, np.where(limited, off_range[:, 0], -math.inf)])
     upper = np.concatenate([chain.upper, np.where(limited, off_range[:, 1], math.inf)])
     kinds = list(chain.joint_kinds) + [_KIND[int(m.jnt_type[j])] for j in ids[chain.n_joints:]]
