@@ -46,7 +46,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -137,7 +137,7 @@ class TakeSettings:
     cutoff_hz: float | None = 8.0
     tolerance_deg: float = 0.5
     mode: str = "hermite"
-    retime: str = "local"
+    retime: Literal["local", "uniform"] = "local"
 
 
 @dataclass(frozen=True)

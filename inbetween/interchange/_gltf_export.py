@@ -153,7 +153,8 @@ class _Tree:
         self.doc.nodes.append(node)
         index = len(self.doc.nodes) - 1
         if parent is not None:
-            self.doc.nodes[parent].children.append(index)
+            above = self.doc.nodes[parent]
+            above.children = [*(above.children or []), index]
         return index
 
     def body(self, b: int, parent: int) -> int:
