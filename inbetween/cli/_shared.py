@@ -7,8 +7,13 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from inbetween.planner import PlannerError
+
+if TYPE_CHECKING:
+    from inbetween.models import HardwareMap
+    from inbetween.planner import Arm
 
 __all__ = ["add_arm_arguments", "add_clip_arguments", "add_hardware_argument", "arm_hardware",
            "load_cli_arm", "parse_ids", "plan_clip", "print_json"]
@@ -42,7 +47,7 @@ def load_cli_arm(name_or_path: str, ee: str | None, supply_v: float | None = Non
     return arm
 
 
-def arm_hardware(arm, hardware: Path | None):
+def arm_hardware(arm: Arm, hardware: Path | None) -> HardwareMap:
     """The hardware map for ``arm``: ``--hardware``, else the ``.toml`` beside its MJCF (every
     built-in arm has one); a one-line error saying what a map holds when there is none."""
     from inbetween.models.hardware import load_hardware_for

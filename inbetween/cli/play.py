@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"  clamped to joint limits (cycles): {clamped}")
             failed = {j: c for j, c in s.failures_by_joint.items() if c}
             if failed:
-                worst = max(s.longest_outage_s, key=s.longest_outage_s.get)
+                worst = max(s.longest_outage_s, key=lambda j: s.longest_outage_s[j])
                 print(f"  failed readings per joint: {failed}; longest outage "
                       f"{s.longest_outage_s[worst] * 1e3:.0f} ms ({worst})")
             for note in s.notes:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from ._shared import (
     add_arm_arguments,
@@ -12,6 +13,10 @@ from ._shared import (
     parse_ids,
     print_json,
 )
+
+if TYPE_CHECKING:
+    from inbetween.drivers.dynamixel import SerialLike
+    from inbetween.models import HardwareMap
 
 __all__ = ["add", "run"]
 
@@ -43,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
         hardware = arm_hardware(arm, args.hardware)
     port = args.port
     if port == "virtual":
+        # the virtual port always names an arm (--arm, the map's or desk6), so both are set
+        assert arm is not None and hardware is not None
         port = virtual_serial(hardware, arm, baud=args.baud)
     if args.all_bauds:
         return _report_bauds(args, port, hardware)
@@ -59,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.ok and result.found else 1
 
 
-def _report_bauds(args: argparse.Namespace, port: object, hardware: object) -> int:
+def _report_bauds(args: argparse.Namespace, port: str | SerialLike,
+                  hardware: HardwareMap | None) -> int:
     from inbetween.drivers.dynamixel import scan_bauds
 
     result = scan_bauds(port, ids=args.ids, hardware=hardware, baud=args.baud)
