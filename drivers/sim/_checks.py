@@ -232,6 +232,7 @@ def check_result(r: SimResult, config: SimConfig, arm_name: str = "") -> SimRepo
 
 def _notes(r: SimResult, config: SimConfig) -> tuple[str, ...]:
     notes = []
+    assert r.servo is not None  # SimResult.__post_init__ fills it (all False when not given)
     written = [n for n, servo in zip(r.joint_names, r.servo, strict=True) if not servo]
     if written:
         notes.append(f"simulated with the MJCF's own actuators as written (no hardware map "

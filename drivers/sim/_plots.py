@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -24,8 +25,9 @@ __all__ = ["plot_trajectory", "plot_validation"]
 
 _PLAN = dict(color="#1f77b4", lw=1.6, label="planned")
 _SIM = dict(color="#d62728", lw=1.1, label="simulated")
-_LIMIT = dict(color="0.35", lw=0.9, ls="--", label="limit")
-_FILL = dict(color="0.85", alpha=0.6, lw=0)
+# matplotlib style keywords (its **kwargs take values of any type)
+_LIMIT: dict[str, Any] = dict(color="0.35", lw=0.9, ls="--", label="limit")
+_FILL: dict[str, Any] = dict(color="0.85", alpha=0.6, lw=0)
 _DEG = np.degrees(1.0)  # degrees per radian: the scale of every angle axis
 
 

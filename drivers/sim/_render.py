@@ -320,6 +320,8 @@ def _camera(m: mujoco.MjModel, arm_points_m: np.ndarray, path_m: np.ndarray, wid
             best_score = score[i]
             lookat = fit.position_m[i] + fit.depth_m[i] * fit.forward[i]
             best = (az[i], el[i], fit.depth_m[i], lookat)
+    if best is None:  # every view's score was NaN: the points themselves are not finite
+        raise DriverError("cannot frame the run: its arm and tool points are not finite")
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.azimuth, cam.elevation, cam.distance = float(best[0]), float(best[1]), float(best[2])
@@ -491,7 +493,7 @@ def render_video(
     Returns:
         the path written (``floor(duration·fps) + 1`` frames at ``fps``).
     """
-    import av  # FFmpeg's libraries load in ~0.1 s: only when a video is asked for
+    import av.error  # FFmpeg's libraries load in ~0.1 s: only when a video is asked for
 
     p = check_video_path(path)
     check_frame_size(width, height)
@@ -508,7 +510,7 @@ def render_video(
                 out.mux(stream.encode(av.VideoFrame.from_ndarray(np.asarray(im), format="rgb24")))
             out.mux(stream.encode(None))  # flush the encoder's delayed frames
         os.replace(part, p)
-    except (av.FFmpegError, OSError) as e:
+    except (av.error.FFmpegError, OSError) as e:
         part.unlink(missing_ok=True)
         raise DriverError(f"{path}: cannot write the video: "
                           f"{getattr(e, 'strerror', None) or e}") from None

@@ -158,6 +158,9 @@ def simulate_many(
         datas = [mujoco.MjData(sm.model) for _ in range(nthread)]
         with mujoco.rollout.Rollout(nthread=nthread) as pool:
             state, sens = pool.rollout(models, datas, init_arr, ctrl)
+    # mujoco.rollout's annotations allow None (when the caller passes no output arrays it
+    # allocates and returns them, so here both are arrays)
+    state, sens = np.asarray(state), np.asarray(sens)
     nq, nv = sm.model.nq, sm.model.nv
     out = []
     for b, t in enumerate(items):
