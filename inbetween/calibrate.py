@@ -36,7 +36,8 @@ from inbetween.drivers.dynamixel import (
 from inbetween.drivers.errors import DriverError
 from inbetween.drivers.virtual import ScriptedHand, attach_hand, virtual_serial
 from inbetween.models.hardware import HardwareMap, hardware_map_toml, load_hardware_map
-from inbetween.planner import Arm
+from inbetween.planner import Arm, PlannerError
+from inbetween.planner.kinematics import Chain
 
 __all__ = ["Ask", "Calibration", "Prompt", "calibrate", "describe_zero_pose", "positive_motion",
            "terminal_ask", "virtual_mounting"]
@@ -56,15 +57,22 @@ def _word(v: np.ndarray, words: tuple[tuple[str, str], ...]) -> str:
     return words[k][0 if v[k] > 0 else 1]
 
 
+def _chain(arm: Arm) -> Chain:
+    if arm.chain is None:
+        raise PlannerError(f"arm {arm.name} has no kinematic chain to describe its poses by")
+    return arm.chain
+
+
 def positive_motion(arm: Arm) -> dict[str, str]:
     """Per joint, in words, what a small positive move from the zero pose does (world frame
     of the MJCF: +x forward, +y left, +z up), e.g. ``"counter-clockwise seen from the left
     (+y)"`` or ``"tilt so the tool moves forward (+x) (counter-clockwise seen from the
     left (+y))"``."""
     n = len(arm.joint_names)
-    _, jac = arm.chain.fk_and_jacobian(np.zeros(n))
+    chain = _chain(arm)
+    _, jac = chain.fk_and_jacobian(np.zeros(n))
     out = {}
-    for j, (name, kind) in enumerate(zip(arm.joint_names, arm.chain.joint_kinds, strict=True)):
+    for j, (name, kind) in enumerate(zip(arm.joint_names, chain.joint_kinds, strict=True)):
         lin, ang = jac[:3, j], jac[3:, j]
         if kind == "slide":
             out[name] = f"slide: the tool moves {_word(lin, _MOVES)}"
@@ -81,7 +89,7 @@ def positive_motion(arm: Arm) -> dict[str, str]:
 
 def describe_zero_pose(arm: Arm) -> str:
     """The arm's zero pose (every joint at 0, the MJCF's ``q = 0``) in words."""
-    frames = arm.chain.fk_all(np.zeros(len(arm.joint_names)))
+    frames = _chain(arm).fk_all(np.zeros(len(arm.joint_names)))
     points = frames[:, :3, 3] - frames[0, :3, 3]
     tip = points[-1]
     if np.max(np.linalg.norm(points[:, :2], axis=1)) < 0.01 * max(tip[2], 1e-9):

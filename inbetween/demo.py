@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from inbetween.drivers.errors import DriverError
 from inbetween.drivers.sim import VIDEO_SIZE_PX, SimReport, plot_trajectory
 from inbetween.drivers.stream import StreamConfig
@@ -57,10 +59,12 @@ class DemoResult:
     files: dict[str, Path]
 
 
-def _plan(arm: Arm) -> tuple[Trajectory, list[str], dict[str, tuple[list, list]]]:
+def _plan(arm: Arm) -> tuple[Trajectory, list[str], dict[str, tuple[np.ndarray, np.ndarray]]]:
     """Plan the demo clips one after the other: the joined trajectory, notes on any retiming,
     and the keys as ``joint → (times_s, values_rad)`` on the joined time line."""
-    notes, keys, traj = [], {}, None
+    notes: list[str] = []
+    keys: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    traj: Trajectory | None = None
     for path in DEMO_CLIPS:
         clip = load_clip(path)
         fit = retime_to_servos(clip, arm)  # slowed only where the simulated servos need it
@@ -71,9 +75,10 @@ def _plan(arm: Arm) -> tuple[Trajectory, list[str], dict[str, tuple[list, list]]
             notes.append(f"{path.name}: {stretch.message()}")
         offset = 0.0 if traj is None else traj.t[-1]
         for joint, (times, values) in key_marks(clip).items():
-            old_t, old_v = keys.get(joint, ([], []))
-            keys[joint] = ([*old_t, *(offset + times)], [*old_v, *values])
+            old_t, old_v = keys.get(joint, (np.zeros(0), np.zeros(0)))
+            keys[joint] = (np.concatenate([old_t, offset + times]), np.concatenate([old_v, values]))
         traj = part if traj is None else traj.then(part)
+    assert traj is not None  # DEMO_CLIPS is a fixed, non-empty tuple
     return traj, notes, keys
 
 
