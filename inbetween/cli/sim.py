@@ -5,8 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ._shared import add_clip_arguments, plan_clip, print_json
+
+if TYPE_CHECKING:
+    from inbetween.drivers.sim import SimResult
+    from inbetween.planner import Arm
 
 __all__ = ["add", "run"]
 
@@ -79,8 +84,8 @@ def run(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
-def _viewer(arm: object, result: object) -> None:
+def _viewer(arm: Arm, result: SimResult) -> None:
     from inbetween.drivers.sim import view
 
     print("playing the run in the viewer; close its window to finish", file=sys.stderr)
-    view(arm, result)  # type: ignore[arg-type]
+    view(arm, result)

@@ -24,6 +24,7 @@ no family (prismatic joints, 7 joints, a wrist with offsets) return ``None`` fro
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -104,16 +105,25 @@ def _parallel(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
     return bool(np.linalg.norm(np.cross(a, b)) < tol)
 
 
-def detect(chain: object, tol: float = 1e-3) -> Family | None:
+class _Kinematic(Protocol):
+    """What :func:`detect` reads of a chain (a ``planner.kinematics.Chain`` has it)."""
+
+    @property
+    def n_joints(self) -> int: ...
+
+    def fk_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+def detect(chain: _Kinematic, tol: float = 1e-3) -> Family | None:
     """The closed-form family of ``chain`` or ``None`` (then only the numeric solver applies).
 
     Uses ``chain.n_joints`` and ``chain.fk_and_jacobian(q)`` at ``q = 0`` only. ``tol`` is
     both metres (points on axes) and radians (parallel/perpendicular axes).
     """
-    n = int(chain.n_joints)  # type: ignore[attr-defined]
+    n = int(chain.n_joints)
     if n < 3 or n > 6:
         return None
-    world_from_ee0, jac = chain.fk_and_jacobian(np.zeros(n))  # type: ignore[attr-defined]
+    world_from_ee0, jac = chain.fk_and_jacobian(np.zeros(n))
     world_from_ee0 = np.array(world_from_ee0, dtype=float)
     jac = np.asarray(jac, dtype=float)
     p_ee = world_from_ee0[:3, 3]

@@ -240,11 +240,13 @@ def _wrist(geo: _Wrist6, rot_rel: _Mat, q0: float, q1: float, q2: float,
     g_abs = math.sqrt(max(g2, 0.0))
     out: list[tuple[float, float, float] | None] = []
     for g in (g_abs, -g_abs):
-        c = tuple(alpha * w3[m] + beta * w4[m] + g * geo.w34[m] for m in range(3))
-        th4 = _sp1(w4, w5, c)  # type: ignore[arg-type]
-        c3 = _dot(c, w3)  # type: ignore[arg-type]
-        off = tuple(c[m] - w3[m] * c3 for m in range(3))
-        th3 = seed_roll if math.sqrt(_dot(off, off)) < 1e-9 else _sp1(w3, c, q)  # type: ignore
+        w34 = geo.w34
+        c = (alpha * w3[0] + beta * w4[0] + g * w34[0], alpha * w3[1] + beta * w4[1] + g * w34[1],
+             alpha * w3[2] + beta * w4[2] + g * w34[2])
+        th4 = _sp1(w4, w5, c)
+        c3 = _dot(c, w3)
+        off = (c[0] - w3[0] * c3, c[1] - w3[1] * c3, c[2] - w3[2] * c3)
+        th3 = seed_roll if math.sqrt(_dot(off, off)) < 1e-9 else _sp1(w3, c, q)
         r5 = _mtm(_mm(_rot(w3, th3), _rot(w4, th4)), wrist_rot)
         out.append((th3, th4, _sp1(w5, geo.u, _mv(r5, geo.u))))
     return out
@@ -254,12 +256,12 @@ def _rigid(t: list[list[float]]) -> bool:
     """As ``check_targets`` accepts: finite, orthonormal (1e-6), det ≥ 0, last row 0 0 0 1."""
     if not all(math.isfinite(x) for row in t for x in row):
         return False
-    rot = [row[:3] for row in t[:3]]
+    rot: list[_Vec] = [(row[0], row[1], row[2]) for row in t[:3]]
     for i in range(3):
         for j in range(3):
-            if abs(_dot(rot[i], rot[j]) - (i == j)) > 1e-6:  # type: ignore[arg-type]
+            if abs(_dot(rot[i], rot[j]) - (i == j)) > 1e-6:
                 return False
-    if _dot(rot[0], _cross(rot[1], rot[2])) < 0.0:  # type: ignore[arg-type]
+    if _dot(rot[0], _cross(rot[1], rot[2])) < 0.0:
         return False
     return max(abs(a - b) for a, b in zip(t[3], (0.0, 0.0, 0.0, 1.0))) <= 1e-9
 
