@@ -155,11 +155,11 @@ def _mesh(model: mujoco.MjModel, mesh_id: int):
 
 
 def _rgba(model: mujoco.MjModel, g: int) -> tuple[float, float, float, float]:
-    r, gr, b, a = (float(x) for x in model.geom_rgba[g])
+    rgba = tuple(float(x) for x in model.geom_rgba[g])
     mat = int(model.geom_matid[g])
-    if mat >= 0 and np.allclose((r, gr, b, a), _DEFAULT_RGBA):
-        r, gr, b, a = (float(x) for x in model.mat_rgba[mat])
-    return r, gr, b, a
+    if mat >= 0 and np.allclose(rgba, _DEFAULT_RGBA):
+        rgba = tuple(float(x) for x in model.mat_rgba[mat])
+    return rgba  # type: ignore[return-value]
 
 
 def _geom_shape(model: mujoco.MjModel, g: int):
