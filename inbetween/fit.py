@@ -17,7 +17,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -114,7 +114,7 @@ def retime_to_servos(
     clip: Clip,
     arm: Arm,
     *,
-    mode: str = "local",
+    mode: Literal["local", "uniform"] = "local",
     max_rounds: int = 8,
     factor: float = 0.8,
     config: SimConfig = _DEFAULT,
