@@ -17,7 +17,6 @@ from inbetween.record import record, reduce_take
 
 
 def test_take_reduces_to_few_keys_and_replays_within_tolerance(desk6, tmp_path):
-    pytest.importorskip("planner.reduce")
     arm, hw = desk6
     motion = sway(arm, period_s=1.0)
     tol_deg = 0.5
@@ -41,7 +40,6 @@ def test_take_reduces_to_few_keys_and_replays_within_tolerance(desk6, tmp_path):
 
 
 def test_reduce_take_of_a_file(desk6, tmp_path):
-    pytest.importorskip("planner.reduce")
     arm, _ = desk6
     t = np.arange(0, 1.0, 0.01)
     q = arm.home + 0.3 * np.sin(2 * np.pi * t)[:, None] * np.ones(6)

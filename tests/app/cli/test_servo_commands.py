@@ -141,7 +141,6 @@ def test_cli_record_refuses_a_bad_rate(tmp_path, capsys):
 
 
 def test_cli_record_reduce_writes_a_clip_beside_the_take(tmp_path, capsys):
-    pytest.importorskip("planner.reduce")
     out = tmp_path / "take.csv"
     assert main(["record", str(out), "--arm", "omx4", "--rate", "200", "--duration", "1.2",
                  "--reduce", "0.5", "--json"]) == 0
