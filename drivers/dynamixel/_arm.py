@@ -81,6 +81,10 @@ _DEFAULT_SLOW_RAD_S = 0.5  # home/soft moves when a joint's velocity limit is un
 POSE_AGREE_RAD = 0.01
 
 
+def _strays(n: int) -> str:
+    return f", {n} stray late replies left out" if n else ""
+
+
 def smooth_move(
     q_from: np.ndarray, q_to: np.ndarray, velocity_limit: np.ndarray, speed_fraction: float,
 ) -> tuple[float, Callable[[float], np.ndarray]]:
@@ -422,9 +426,11 @@ class DynamixelArm:
             self.round_trip = rt
             allowance, latency = rt.allowance_ms, rt.latency_p99_ms
             how = (f"round trip p50 {rt.rtt_p50_ms:.2f} / p99 {rt.rtt_p99_ms:.2f} ms over "
-                   f"{rt.answered} pings ({rt.pings - rt.answered} lost), the cycle's read p99 "
+                   f"{rt.answered} pings ({rt.pings - rt.answered} lost"
+                   f"{_strays(rt.pings_stray)}), the cycle's read p99 "
                    f"{rt.read_latency_p99_ms:.2f} ms beyond its wire over {rt.reads_answered} "
-                   f"of {rt.reads}; allowance {allowance:.2f} ms beyond the wire")
+                   f"of {rt.reads}{_strays(rt.reads_stray)}; allowance {allowance:.2f} ms "
+                   f"beyond the wire")
         port.allowance_ms = allowance
         read = self._reader
         self.cycle = cycle_figures(

@@ -27,6 +27,11 @@ __all__ = ["CycleFigures", "RoundTrip", "cycle_figures", "measure_round_trip", "
 _PING_BYTES = 10 + 14          # a Ping and its status (model L/H, firmware)
 _MEASURE_DEADLINE_MS = 100.0   # a reply later than this counts as lost, not as a sample
 _SETTLE_S = 0.02   # after a lost ping: time for replies still in flight to land, s
+# A reply slower than this many times the median, plus the slack, is a stray late reply (a
+# servo that once answered late), not the port's pace, while fewer than a quarter of the
+# replies are that slow: the stream tells such a reply by its Realtime Tick at the cost of one
+# reading, and a deadline sized on it would make every cycle wait that long.
+_STRAY_FACTOR, _STRAY_SLACK_MS, _STRAY_SHARE = 3.0, 2.0, 0.25
 
 
 @dataclass(frozen=True)
@@ -36,7 +41,8 @@ class RoundTrip:
     Attributes:
         pings: pings sent.
         answered: pings answered (the others are not in the figures).
-        rtt_p50_ms, rtt_p99_ms, rtt_max_ms: the round trips, ms.
+        rtt_p50_ms, rtt_p99_ms, rtt_max_ms: the round trips, ms (the 99th percentile
+            without the strays, the maximum with them).
         latency_p99_ms: the 99th percentile of each round trip less its wire time and
             Return Delay Time: what the port adds, ms.
         margin: the factor applied to ``latency_p99_ms``.
@@ -46,7 +52,11 @@ class RoundTrip:
         reads, reads_answered: the cycle's own reads timed (a responder may answer a Sync
             Read of six servos far slower than a ping), and how many were answered.
         read_latency_p99_ms: the 99th percentile of those reads less their wire time and
-            return delays, ms (NaN: none timed); ``latency_p99_ms`` is the larger of the two.
+            return delays, ms (NaN: none timed), strays left out; ``latency_p99_ms`` is the
+            larger of the two.
+        pings_stray, reads_stray: answered pings and reads left out of the 99th percentiles
+            as stray late replies (slower than 3 × the median + 2 ms, while fewer than a
+            quarter are).
     """
 
     pings: int
@@ -61,6 +71,8 @@ class RoundTrip:
     reads: int = 0
     reads_answered: int = 0
     read_latency_p99_ms: float = float("nan")
+    pings_stray: int = 0
+    reads_stray: int = 0
 
 
 def measure_round_trip(port: SdkPort, ph: dynamixel_sdk.PacketHandler, ids: Sequence[int], *,
@@ -111,15 +123,24 @@ def measure_round_trip(port: SdkPort, ph: dynamixel_sdk.PacketHandler, ids: Sequ
         return RoundTrip(sent, 0, np.nan, np.nan, np.nan, np.nan, margin, floor_ms, floor_ms)
     a = np.array(rtt)
     wire_ms = port.tx_time_per_byte * _PING_BYTES + port.return_delay_ms
-    p50, p99 = (float(x) for x in np.percentile(a, [50, 99]))
+    pings = _paced(a)
+    p50, p99 = float(np.median(a)), float(np.percentile(pings, 99))
     latency = max(0.0, p99 - wire_ms)
-    read_latency = (max(0.0, float(np.percentile(read_ms, 99)) - cycle_read_wire_ms)
-                    if read_ms else np.nan)
+    read_latency, reads = np.nan, np.array(read_ms)
     if read_ms:
+        reads = _paced(reads)
+        read_latency = max(0.0, float(np.percentile(reads, 99)) - cycle_read_wire_ms)
         latency = max(latency, read_latency)
     n_reads = cycle_reads if cycle_read is not None else 0
     return RoundTrip(sent, len(rtt), p50, p99, float(a.max()), latency, margin, floor_ms,
-                     max(margin * latency, floor_ms), n_reads, len(read_ms), read_latency)
+                     max(margin * latency, floor_ms), n_reads, len(read_ms), read_latency,
+                     len(a) - len(pings), len(read_ms) - len(reads))
+
+
+def _paced(ms: np.ndarray) -> np.ndarray:
+    """``ms`` without its stray late replies (see ``_STRAY_FACTOR``)."""
+    paced = ms[ms <= _STRAY_FACTOR * np.median(ms) + _STRAY_SLACK_MS]
+    return paced if len(ms) - len(paced) < _STRAY_SHARE * len(ms) else ms
 
 
 def _settle(port: SdkPort) -> None:

@@ -46,8 +46,16 @@ def default_max_consecutive(max_outage_s: float, rate_hz: float, feedback_every:
 
 
 def window_cycles(window_s: float, rate_hz: float, feedback_every: int) -> int:
-    """The feedback cycles in ``window_s`` at ``rate_hz`` with a read every
-    ``feedback_every`` cycles (at least 1)."""
+    """The feedback cycles in a window of the failure budget.
+
+    Args:
+        window_s: the window, s.
+        rate_hz: the stream's rate, Hz.
+        feedback_every: a read every this many cycles.
+
+    Returns:
+        The reads in the window, at least 1.
+    """
     return max(1, round(window_s * rate_hz / feedback_every))
 
 

@@ -377,3 +377,35 @@ def test_prepare_sizes_the_deadline_from_the_cycle_s_read_not_pings_alone(monkey
     summary = stream(rig.arm, Trajectory.from_positions(t, q, rig.arm.joint_names),
                      StreamConfig(rate_hz=100.0))
     assert summary.ok and summary.read_failures == 0, summary.message
+
+
+def test_one_stray_late_read_at_prepare_does_not_size_the_deadline(monkeypatch):
+    """One of the ten timed reads is answered 30 ms late (a servo that once answered late,
+    not the responder's pace): it is counted as a stray and left out, so the deadline stays
+    sized on the other nine and the note says so. Simulated time throughout."""
+    import stream_rig
+    from stream_rig import SimClock, SimSerial
+
+    from inbetween.drivers.dynamixel import Inst
+
+    handle, reply = stream_rig.TruthBus._handle, stream_rig.TruthBus.reply
+    reads_seen = []
+
+    def handle_noting(self, ev, now):  # noqa: ANN001, ANN202
+        self.instruction = ev.instruction
+        if ev.instruction in (Inst.SYNC_READ, Inst.FAST_SYNC_READ):
+            reads_seen.append(now)
+        handle(self, ev, now)
+
+    def reply_one_late(self, s, packet, now):  # noqa: ANN001, ANN202
+        late = (getattr(self, "instruction", 0) in (Inst.SYNC_READ, Inst.FAST_SYNC_READ)
+                and len(reads_seen) == 3)
+        reply(self, s, packet, now + (0.03 if late else 0.0))
+
+    monkeypatch.setattr(stream_rig.TruthBus, "_handle", handle_noting)
+    monkeypatch.setattr(stream_rig.TruthBus, "reply", reply_one_late)
+    rig = make_rig(clock=SimClock(), serial=SimSerial)
+    rt = rig.arm.round_trip
+    assert rt.reads == rt.reads_answered == 10 and rt.reads_stray == 1
+    assert rt.read_latency_p99_ms < 1.0 and rt.allowance_ms < 2.5
+    assert any("1 stray late replies left out" in n for n in rig.arm.notes)

@@ -59,7 +59,7 @@ def test_a_servo_whose_answers_disagree_is_reported_not_guessed():
     from inbetween.drivers.dynamixel._scan import _agreed
 
     answers = iter([1020, 1060, 1020, 1060, 1020, 1060])
-    assert _agreed(lambda: next(answers), 3, 6) == (None, (1020, 1060, 1020, 1060, 1020, 1060))
+    assert _agreed(lambda _k: next(answers), 3, 6) == (None, (1020, 1060, 1020, 1060, 1020, 1060))
     answers = iter([None, 1060, None, 1060])
-    assert _agreed(lambda: next(answers), 3, 6) == (1060, (1060,))
-    assert _agreed(lambda: None, 3, 6) is None
+    assert _agreed(lambda _k: next(answers), 3, 6) == (1060, (1060,))
+    assert _agreed(lambda _k: None, 3, 6) is None

@@ -340,15 +340,18 @@ def test_replies_exactly_30_ms_late_are_never_taken_and_each_costs_one_reading(s
     rig = _sim_rig(faults=[Fault("late", probability=0.02, delay_s=0.03)],
                    read_strategy=strategy)
     readings = check_readings(rig)
+    late_at_prepare = rig.bus._uses[0]
     summary = stream(rig.arm, _long_wave(LONG_S), StreamConfig(rate_hz=100.0, spin_s=0.0))
     assert summary.ok and summary.cycles == LONG_S * 100 + 1, summary.message
     assert readings.wrong() == []
     stale = sum(fb.stale for fb, _ in readings.reads)
-    late = rig.bus._uses[0]
+    late = rig.bus._uses[0] - late_at_prepare
     lost = sum(len(fb.missing_ids) for fb, _ in readings.reads)
     n_replies = 1 if strategy is None else 6     # replies to one read
     assert stale > 0.8 * late                    # nearly every late reply met a later read
-    assert lost < 1.2 * late * 6 / n_replies     # one reading each (every servo's, if fast)
+    # one reading each (every servo's, if fast), beside the reads that lose two at once:
+    # seeds 3-15 gave 1.05-1.25 readings per late reply
+    assert lost < 1.35 * late * 6 / n_replies
     assert max(summary.longest_outage_cycles.values()) <= 2
 
 

@@ -148,6 +148,12 @@ def test_a_sync_read_after_a_long_host_silence_is_answered_at_once(monkeypatch):
         for i in range(1, 7):
             sw.addParam(i, list((2048 + 300 * i).to_bytes(4, "little")))
         assert sw.txPacket() == COMM_SUCCESS
+        # the silence starts once the server has passed the goals on (its thread may not have
+        # read them yet when txPacket returns)
+        waited_until = time.monotonic() + 10.0
+        while (any(s.get("Goal Position") != 2048 + 300 * s.id for s in servos)
+               and time.monotonic() < waited_until):
+            time.sleep(0.001)
         offset[0] += 1.2
         sr = GroupSyncRead(port, ph, 132, 4)
         for i in range(1, 7):
