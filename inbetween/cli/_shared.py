@@ -4,8 +4,11 @@ them, servo ID ranges, the hardware-map option."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,7 +19,7 @@ if TYPE_CHECKING:
     from inbetween.planner import Arm
 
 __all__ = ["add_arm_arguments", "add_clip_arguments", "add_hardware_argument", "arm_hardware",
-           "load_cli_arm", "parse_ids", "plan_clip", "print_json", "raise_priority"]
+           "load_cli_arm", "parse_ids", "plan_clip", "print_json", "raised_priority"]
 
 #: The real-time priority asked for (of 1–99): above every ordinary process, below the
 #: kernel's own real-time threads; the process sleeps most of each cycle.
@@ -25,41 +28,63 @@ RT_PRIORITY = 5
 NICE_BOOST = -10
 
 
-def raise_priority(command: str) -> str:
-    """Ask the system to run this process (its calling thread and the threads it starts
-    later) ahead of ordinary work: a servo stream or a bus server descheduled by a busy
-    machine misses its deadlines. Round-robin real-time scheduling at :data:`RT_PRIORITY`,
-    else nice :data:`NICE_BOOST`; where neither is
-    permitted, one line on standard error says so and the command runs as it is.
+@contextlib.contextmanager
+def raised_priority(command: str) -> Iterator[str]:
+    """Run the block (the calling thread and the threads it starts) ahead of ordinary work,
+    and put the process back as it was after: a servo stream or a bus server descheduled by
+    a busy machine misses its deadlines, while a program that calls :func:`inbetween.cli.main`
+    (a test run, a user's script) must not stay above everything else once the command
+    returns. Round-robin real-time scheduling at :data:`RT_PRIORITY`, else nice
+    :data:`NICE_BOOST`; where neither is permitted, one line on standard error says so and
+    the command runs as it is.
 
     Args:
         command: what the line calls the command (``"play"``).
 
-    Returns:
+    Yields:
         What was granted, in words (``"real-time priority 5"``, ``"nice -10"``, ``"normal
         priority"``).
     """
-    import os
-
+    granted, restore = _raise_priority()
+    if granted == "normal priority":
+        print(f"inbetween {command}: note: runs at normal priority (raising it is not "
+              f"permitted here); on a busy machine its cycles may run late", file=sys.stderr)
     try:
-        # Linux schedules threads: every thread now, and those started later inherit it
-        # (not with SCHED_RESET_ON_FORK, which a new thread counts as a fork for)
-        tids = [int(t) for t in os.listdir("/proc/self/task")] if os.path.isdir(
-            "/proc/self/task") else [0]
-        for tid in tids:
+        yield granted
+    finally:
+        restore()
+
+
+def _threads() -> list[int]:
+    # Linux schedules threads: each is set on its own (a new thread inherits its starter's
+    # policy, unless SCHED_RESET_ON_FORK, which a new thread counts as a fork for)
+    return ([int(t) for t in os.listdir("/proc/self/task")] if os.path.isdir("/proc/self/task")
+            else [0])
+
+
+def _raise_priority() -> tuple[str, Callable[[], None]]:
+    """``(what was granted, the call that undoes it)``."""
+    try:
+        policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+        for tid in _threads():
             os.sched_setscheduler(tid, os.SCHED_RR, os.sched_param(RT_PRIORITY))
-        return f"real-time priority {RT_PRIORITY}"
     except (AttributeError, OSError):   # not Linux, or not permitted (no CAP_SYS_NICE)
         pass
+    else:
+        def back_from_real_time() -> None:
+            for tid in _threads():    # the threads started meanwhile too
+                with contextlib.suppress(OSError):
+                    os.sched_setscheduler(tid, policy, param)
+        return f"real-time priority {RT_PRIORITY}", back_from_real_time
     try:
         before = os.nice(0)
         if os.nice(NICE_BOOST - before) < before:
-            return f"nice {NICE_BOOST}"
+            def back_to_nice() -> None:
+                os.nice(before - os.nice(0))   # a higher nice value is always permitted
+            return f"nice {NICE_BOOST}", back_to_nice
     except (AttributeError, OSError):
         pass
-    print(f"inbetween {command}: note: runs at normal priority (raising it is not permitted "
-          f"here); on a busy machine its cycles may run late", file=sys.stderr)
-    return "normal priority"
+    return "normal priority", lambda: None
 
 
 def print_json(obj: object) -> None:

@@ -13,8 +13,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import TYPE_CHECKING
 
-from ._shared import add_arm_arguments, add_hardware_argument, parse_ids, raise_priority
+from ._shared import add_arm_arguments, add_hardware_argument, parse_ids, raised_priority
+
+if TYPE_CHECKING:
+    from inbetween.drivers.virtual import VirtualBus
 
 __all__ = ["add", "run"]
 
@@ -88,10 +92,7 @@ def _arm_port(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    import signal
-    import threading
-
-    from inbetween.drivers.virtual import VirtualBus, serve_pty
+    from inbetween.drivers.virtual import VirtualBus
 
     arm_name = None
     if args.ids is not None or args.model is not None:
@@ -99,7 +100,17 @@ def run(args: argparse.Namespace) -> int:
     else:
         arm, port = _arm_port(args)
         bus, arm_name = port.bus, arm.name
-    raise_priority("bus")   # before the server's thread starts: it inherits it
+    with raised_priority("bus"):   # before the server's thread starts: it inherits it
+        return _serve(args, bus, arm_name)
+
+
+def _serve(args: argparse.Namespace, bus: VirtualBus, arm_name: str | None) -> int:
+    """Serve ``bus`` on a new pty until SIGINT or SIGTERM; 0."""
+    import signal
+    import threading
+
+    from inbetween.drivers.virtual import serve_pty
+
     path, stop = serve_pty(bus)
     ids = [s.id for s in bus.servos]
     models = [s.table.model_name for s in bus.servos]

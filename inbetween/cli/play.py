@@ -14,7 +14,7 @@ from ._shared import (
     arm_hardware,
     plan_clip,
     print_json,
-    raise_priority,
+    raised_priority,
 )
 
 __all__ = ["add", "run"]
@@ -66,14 +66,14 @@ def run(args: argparse.Namespace) -> int:
         raise PlannerError(f"--latency-ms {args.latency_ms} outside (0, 1000] ms")
     if not args.max_outage_ms > 0:
         raise PlannerError(f"--max-outage-ms {args.max_outage_ms} must be positive")
-    raise_priority("play")   # planned: from here on the stream's deadlines count
-    result = play(
-        traj, hardware, arm, port=args.port,
-        driver_config=DriverConfig(baud=args.baud, end_state=args.end,
-                                   latency_ms=args.latency_ms),
-        stream_config=StreamConfig(rate_hz=args.rate, log_path=args.log,
-                                   max_outage_s=args.max_outage_ms / 1e3),
-        sim=args.sim, progress=progress_bar() if sys.stderr.isatty() else None)
+    with raised_priority("play"):   # planned: from here on the stream's deadlines count
+        result = play(
+            traj, hardware, arm, port=args.port,
+            driver_config=DriverConfig(baud=args.baud, end_state=args.end,
+                                       latency_ms=args.latency_ms),
+            stream_config=StreamConfig(rate_hz=args.rate, log_path=args.log,
+                                       max_outage_s=args.max_outage_ms / 1e3),
+            sim=args.sim, progress=progress_bar() if sys.stderr.isatty() else None)
     if args.json:
         print_json(result.to_dict())
     else:

@@ -12,7 +12,7 @@ from ._shared import (
     arm_hardware,
     load_cli_arm,
     print_json,
-    raise_priority,
+    raised_priority,
 )
 
 __all__ = ["add", "run"]
@@ -71,14 +71,14 @@ def run(args: argparse.Namespace) -> int:
             sys.stderr.write(f"\rrecording {elapsed_s:6.1f}{end} s (Ctrl-C stops)")
             sys.stderr.flush()
 
-    raise_priority("record")   # the samples' deadlines count from here
-    result = record(
-        args.output, hardware, arm, port=args.port,
-        driver_config=DriverConfig(baud=args.baud, latency_ms=args.latency_ms),
-        config=RecordConfig(rate_hz=args.rate, duration_s=duration,
-                            max_outage_s=args.max_outage_ms / 1e3), poses_path=args.poses,
-        reduce_tol_deg=args.reduce, progress=progress,
-        say=(lambda line: print(line, file=sys.stderr)))
+    with raised_priority("record"):   # the samples' deadlines count from here
+        result = record(
+            args.output, hardware, arm, port=args.port,
+            driver_config=DriverConfig(baud=args.baud, latency_ms=args.latency_ms),
+            config=RecordConfig(rate_hz=args.rate, duration_s=duration,
+                                max_outage_s=args.max_outage_ms / 1e3), poses_path=args.poses,
+            reduce_tol_deg=args.reduce, progress=progress,
+            say=(lambda line: print(line, file=sys.stderr)))
     if tty and args.poses is None:
         sys.stderr.write("\n")
     if args.json:
