@@ -155,6 +155,9 @@ class BusArm(Protocol):
         """The servos' position units (int64) for joint angles ``q_rad``, unclamped."""
     def write_goals(self, q_rad: np.ndarray) -> np.ndarray:
         """Clamp ``q_rad`` to the limits and send it; returns the goals sent, rad."""
+    def pace(self, rate_hz: float) -> None:
+        """The cycles run at ``rate_hz`` from now on: a read's reply that is late but comes
+        within what the period allows is taken, and widens the read's deadline (a note)."""
     def read_state(self, check: bool = False) -> Feedback:
         """One read of every servo (``check``: a DriverError unless all answered)."""
     def read_state_confirmed(self, tolerance_rad: float = ...) -> Feedback:

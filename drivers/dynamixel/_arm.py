@@ -25,6 +25,7 @@ follow the hardware map (:mod:`drivers.dynamixel._units`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -79,10 +80,26 @@ _DEFAULT_SLOW_RAD_S = 0.5  # home/soft moves when a joint's velocity limit is un
 #: resting (or gently sagging, limp) arm moves far less between two reads a few ms apart,
 #: an answer of another request differs by far more.
 POSE_AGREE_RAD = 0.01
+#: The share of a period that a paced read may take from its request to its last reply once
+#: widened for late replies (the rest: the goals' write, the host's own work in the cycle, its
+#: wake-up).
+READ_SHARE_OF_PERIOD = 0.8
 
 
 def _strays(n: int) -> str:
     return f", {n} stray late replies left out" if n else ""
+
+
+@dataclasses.dataclass
+class _Pacing:
+    """What :meth:`DynamixelArm.pace` set, and the late replies it let in since."""
+
+    rate_hz: float = 0.0
+    measured_ms: float = 0.0   # the allowance before any widening, ms
+    cap_ms: float = 0.0        # the widest allowance the period leaves, ms
+    note_at: int | None = None   # the note's index in ``notes``
+    replies: int = 0
+    latest_ms: float = 0.0
 
 
 def smooth_move(
@@ -176,6 +193,7 @@ class DynamixelArm:
         self._finished = False
         self.torque_on = False
         self.watchdog_ms = 0  # the Bus Watchdog armed on every servo, ms (0 = disarmed)
+        self._paced = _Pacing()
 
     # -- connection ----------------------------------------------------------------------
 
@@ -510,10 +528,54 @@ class DynamixelArm:
             raise DriverError(f"{self.port_name}: sync write of goals failed: "
                               f"{result_text(self.ph, res, 0)}")
 
+    def pace(self, rate_hz: float) -> None:
+        """The cycles run at ``rate_hz`` from now on. A cycle's read whose reply is late but
+        comes within what the period allows (:data:`READ_SHARE_OF_PERIOD` of it, from the
+        goals' write) is taken, not failed, and widens the read's allowance to cover such a
+        reply (a note says how far): an allowance measured at prepare, on a quiet moment, is
+        short once the machine gets busy (its pty or USB worker holds the replies back).
+
+        Args:
+            rate_hz: the cycles' rate, Hz (before :meth:`prepare`: nothing happens).
+        """
+        port, cycle = self.port, self.cycle
+        if port is None or cycle is None or port.allowance_ms is None or not rate_hz > 0:
+            return
+        beside_ms = cycle.deadline_ms - port.allowance_ms   # the wire and return delays
+        cap_ms = max(port.allowance_ms, READ_SHARE_OF_PERIOD * 1e3 / rate_hz - beside_ms)
+        self._paced = _Pacing(rate_hz, port.allowance_ms, cap_ms, self._paced.note_at)
+        port.stretch_ms = cap_ms - port.allowance_ms
+
+    def _widen(self, late_ms: float) -> None:
+        """A paced read's reply came ``late_ms`` ms past its deadline: widen the allowance."""
+        port, paced = self.port, self._paced
+        assert port is not None   # a read came back on it
+        before = port.allowance_ms or 0.0
+        allowance = min(paced.cap_ms, before + self.config.deadline_margin * late_ms)
+        paced.replies += 1
+        paced.latest_ms = max(paced.latest_ms, late_ms)
+        if allowance > before:
+            port.allowance_ms, port.stretch_ms = allowance, paced.cap_ms - allowance
+            if self.cycle is not None:
+                self.cycle = dataclasses.replace(
+                    self.cycle, deadline_ms=self.cycle.deadline_ms + allowance - before)
+        note = (f"{self.port_name}: {paced.replies} replies came after the read deadline (up "
+                f"to {paced.latest_ms:.2f} ms late) and were taken: the allowance widened from "
+                f"{paced.measured_ms:.2f} to {port.allowance_ms:.2f} ms (at most "
+                f"{paced.cap_ms:.2f} ms at {paced.rate_hz:g} Hz)")
+        if paced.note_at is None:
+            paced.note_at = len(self.notes)
+            self.notes.append(note)
+        else:
+            self.notes[paced.note_at] = note
+
     def read_state(self, check: bool = False) -> Feedback:
         """One Sync Read of position (+ velocity, current/load). Never raises for a silent or
         faulted servo unless ``check``: the :class:`Feedback` says which servo and what."""
         fb = self.last_feedback = self._reader.read()
+        late_ms = self.port.overrun_ms() if self.port is not None else 0.0
+        if late_ms > 0:
+            self._widen(late_ms)
         if check and not fb.ok:
             raise DriverError(f"{self.port_name}: {fb.message(self.joint_names)}")
         return fb

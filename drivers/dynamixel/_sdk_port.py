@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import select
 import time
 from collections.abc import Callable, Iterator
 from typing import Protocol
@@ -55,6 +56,9 @@ CONFIRM_READS = 6  # a confirmed read: at most this many reads to find two that 
 # for it; one setup exchange is cheap to wait for, and a reply late because the machine is
 # busy (or the far end of a pseudo-terminal was descheduled) must not fail a prepare.
 PATIENT_MS = (10.0, 30.0, 100.0)
+# The longest a read waits for bytes before looking at its deadline again, s (bytes that
+# arrive end the wait at once).
+_IDLE_WAIT_S = 0.001
 
 
 class SerialLike(Protocol):
@@ -93,12 +97,19 @@ class SdkPort(dynamixel_sdk.PortHandler):
     just before a Sync Read is still on the line), plus a Return Delay Time per reply, plus
     the allowance; None keeps the SDK's ``tx_time·bytes + 2·LATENCY_TIMER + 2`` ms.
 
+    With :attr:`stretch_ms` set (a stream's period leaves room: ``DynamixelArm.pace``), a
+    deadline that passes with the reply not yet whole is stretched once by that much: a reply
+    that is late but comes (a busy machine's pty or USB worker held it) is taken, and
+    :meth:`overrun_ms` says how late it was.
+
     Attributes:
         clock: the time source, s.
         allowance_ms: the port's round trip beyond the wire, ms (None: the SDK's formula).
         return_delay_ms: each servo's Return Delay Time, ms.
         timed_out: the last deadline passed (set by the read loop, cleared by a new one).
         least_deadline_ms: no deadline is shorter, ms (0 but inside :meth:`patient`).
+        stretch_ms: how far past its deadline a read may wait for a reply still coming, ms.
+        stretched: the current deadline was stretched.
     """
 
     _GRACE_READS = 64
@@ -110,6 +121,8 @@ class SdkPort(dynamixel_sdk.PortHandler):
         self.return_delay_ms = 0.0
         self.timed_out = False
         self.least_deadline_ms = 0.0
+        self.stretch_ms = 0.0
+        self.stretched = False
         self._tx_pending = 0
         self._grace = 0
 
@@ -122,6 +135,31 @@ class SdkPort(dynamixel_sdk.PortHandler):
         finally:
             self.least_deadline_ms = saved
 
+    def readPort(self, length: int) -> bytes:  # noqa: N802 (the SDK's name)
+        data = self.ser.read(length)
+        if not data:
+            self._await_bytes()
+        return data
+
+    def _await_bytes(self) -> None:
+        """Block until bytes arrive or the deadline passes (at most ``_IDLE_WAIT_S``), where
+        the port is a file: the SDK's receive loop would spin, and a process spinning at
+        real-time priority starves its CPU's kernel worker, the one that carries its own
+        request over a pty or a USB adapter (seen on a busy 2-core machine: every request
+        reached the servos only after the 35 ms deadline had passed)."""
+        fileno = getattr(self.ser, "fileno", None)
+        if fileno is None:
+            return
+        try:
+            fd = fileno()
+        except (OSError, ValueError, AttributeError):
+            return
+        left_s = (self.packet_timeout - self.getTimeSinceStart()) * 1e-3
+        try:
+            select.select([fd], [], [], min(_IDLE_WAIT_S, max(0.0, left_s)))
+        except (OSError, ValueError):
+            pass
+
     def writePort(self, packet: list[int] | bytes) -> int:  # noqa: N802 (the SDK's name)
         self._tx_pending += len(packet)
         return super().writePort(packet)
@@ -130,8 +168,15 @@ class SdkPort(dynamixel_sdk.PortHandler):
         self.set_deadline(packet_length)
 
     def setPacketTimeoutMillis(self, msec: float) -> None:  # noqa: N802
-        self._grace, self.timed_out = 0, False
+        self._grace, self.timed_out, self.stretched = 0, False, False
         super().setPacketTimeoutMillis(max(msec, self.least_deadline_ms))
+
+    def overrun_ms(self) -> float:
+        """How far past its unstretched deadline the current read has gone, ms (0: within
+        it, or not stretched)."""
+        if not self.stretched or self.timed_out:
+            return 0.0
+        return max(0.0, self.getTimeSinceStart() - (self.packet_timeout - self.stretch_ms))
 
     def deadline_ms(self, reply_bytes: int, replies: int = 1) -> float:
         """The deadline of ``replies`` replies of ``reply_bytes`` bytes in all after the bytes
@@ -159,6 +204,10 @@ class SdkPort(dynamixel_sdk.PortHandler):
         if waiting and grace < self._GRACE_READS:
             self._grace = grace + 1
             self.packet_timeout = timeout   # the SDK zeroes it on a timeout
+            return False
+        if self.stretch_ms > 0 and not self.stretched:
+            self.stretched = True
+            self.packet_timeout = timeout + self.stretch_ms
             return False
         self.timed_out = True
         return True

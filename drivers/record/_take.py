@@ -338,7 +338,7 @@ def record_take(
     except KeyboardInterrupt:   # Ctrl-C during the setup: no take, a clean summary
         stop_reason = "interrupted"
         n_max = 0
-    notes = list(arm.notes)
+    arm.pace(cfg.rate_hz)
     t0 = clock()
     reader.budget = reader.new_budget(t0)
     try:
@@ -396,7 +396,7 @@ def record_take(
         skipped_samples=reader.skipped,
         fault=reader.fault if stop_reason == "fault" else None,
         fault_servo_id=reader.fault_id if stop_reason == "fault" else None,
-        notes=tuple(notes + reader.notes),
+        notes=tuple(arm.notes + reader.notes),
         failures_by_joint=budget["failures"],
         longest_outage_s=budget["longest_outage_s"],
     )

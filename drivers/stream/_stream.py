@@ -419,6 +419,7 @@ def stream(
         if arm.config.watchdog_s > 0:
             arm.arm_watchdog()
         fb = run.present_pose()
+        arm.pace(cfg.rate_hz)
         if fb is not None:
             run.budget = run.new_budget(fb.time_s)
             q_first = np.clip(traj.q[0], arm.lower, arm.upper)

@@ -409,3 +409,34 @@ def test_one_stray_late_read_at_prepare_does_not_size_the_deadline(monkeypatch):
     assert rt.reads == rt.reads_answered == 10 and rt.reads_stray == 1
     assert rt.read_latency_p99_ms < 1.0 and rt.allowance_ms < 2.5
     assert any("1 stray late replies left out" in n for n in rig.arm.notes)
+
+
+@pytest.mark.parametrize("paced", [True, False])
+def test_a_stream_takes_replies_later_than_its_measured_deadline_and_widens_it(paced):
+    """The machine gets busy after prepare: every reply comes 3 ms late, past the 1 ms
+    allowance measured on a quiet moment but well within a 10 ms period. Paced (as the
+    stream paces the arm), the reads take them and the allowance widens once, with a note;
+    without pacing (the driver before), every read fails and the stream stops. Simulated
+    time throughout."""
+    from stream_rig import SimClock, SimSerial
+
+    from inbetween.drivers.stream import StreamConfig, stream
+    from inbetween.drivers.virtual import Fault
+    from inbetween.planner import Trajectory
+
+    rig = make_rig(clock=SimClock(), serial=SimSerial)
+    assert rig.arm.port.allowance_ms == pytest.approx(1.0)
+    rig.bus.inject(Fault("latency", delay_s=0.003))
+    if not paced:
+        rig.arm.pace = lambda rate_hz: None
+    t = np.linspace(0.0, 1.0, 11)
+    q = np.tile(rig.arm.home, (11, 1)) + 0.05 * np.sin(t)[:, None]
+    summary = stream(rig.arm, Trajectory.from_positions(t, q, rig.arm.joint_names),
+                     StreamConfig(rate_hz=100.0))
+    widened = [n for n in summary.notes if "were taken: the allowance widened" in n]
+    if paced:
+        assert summary.ok and summary.read_failures == 0, summary.message
+        assert len(widened) == 1 and "from 1.00 to" in widened[0]
+        assert 1.5 < rig.arm.port.allowance_ms <= rig.arm._paced.cap_ms < 8.0
+    else:
+        assert not summary.ok and not widened

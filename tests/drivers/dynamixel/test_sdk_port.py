@@ -192,3 +192,53 @@ def test_a_confirmed_moving_position_still_refuses_another_request_s_reply():
     got = read_item(port, packets, "moving", 1, table, "Present Position", signed=True,
                     confirm=True, drift_per_s=400.0)
     assert abs(got - bus.servo(1).get("Present Position")) <= 10
+
+
+def test_a_stretched_deadline_takes_a_late_reply_and_says_how_late():
+    """A stream's period leaves room (``stretch_ms``): a reply 6 ms late, past the 1 ms
+    allowance, is taken and the port says how far past its deadline it came; one later than
+    the stretch still times out."""
+    port, packets, table = _slow_responder(0.006)
+    address = table.item("Present Position").address
+    port.stretch_ms = 10.0
+    data, _, _ = read_bytes(port, packets, 1, address, 4, try_index=None)
+    assert data is not None and port.stretched and not port.timed_out
+    assert 4.0 < port.overrun_ms() < 10.0
+    port.stretch_ms = 2.0
+    data, _, _ = read_bytes(port, packets, 1, address, 4, try_index=None)
+    assert data is None and port.timed_out and port.overrun_ms() == 0.0
+
+
+def test_a_read_on_a_file_waits_for_bytes_instead_of_spinning(monkeypatch):
+    """On a port that is a file (a pty here) a read with nothing arriving waits in select()
+    until bytes come or 1 ms passes, instead of asking the port thousands of times: a
+    process spinning at real-time priority starves the kernel worker that carries its own
+    request. The count of looks, not a duration, is what is checked."""
+    import os
+    import select as select_module
+    import tty
+
+    from inbetween.drivers.dynamixel._sdk_port import SdkPort
+
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    waits = []
+    real_select = select_module.select
+
+    def counted(r, w, x, timeout=None):  # noqa: ANN001, ANN202
+        if r and timeout is not None:   # not pyserial's own wait to write
+            waits.append(timeout)
+        return real_select(r, w, x, timeout)
+
+    monkeypatch.setattr(select_module, "select", counted)
+    port = SdkPort(os.ttyname(slave))
+    try:
+        assert port.openPort() and port.setBaudRate(1_000_000)
+        port.allowance_ms = 20.0
+        data, _, _ = read_bytes(port, MatchedPacketHandler(), 1, 132, 4, try_index=None)
+        assert data is None and port.timed_out
+        assert 0 < len(waits) <= 40 and max(waits) <= 0.001
+    finally:
+        port.closePort()
+        os.close(master)
+        os.close(slave)
