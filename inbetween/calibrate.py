@@ -22,12 +22,12 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, TextIO, cast
 
 import numpy as np
 
 from inbetween.drivers.bus import DriverConfig, ScanResult, arm_on_bus
-from inbetween.drivers.dynamixel import TICKS_PER_REV, ticks_per_rad
+from inbetween.drivers.dynamixel import TICKS_PER_REV, ServoUnits, ticks_per_rad
 from inbetween.drivers.errors import DriverError
 from inbetween.drivers.virtual import ScriptedHand, attach_hand, virtual_serial
 from inbetween.models.hardware import HardwareMap, hardware_map_toml, load_hardware_map
@@ -280,7 +280,9 @@ def calibrate(hardware: HardwareMap, arm: Arm, port: str | Any = "virtual", *,
                    for s in hardware.servos)
     result = replace(hardware, servos=servos, path=None)
     for s, lo, hi in zip(drv.servos, arm.lower, arm.upper, strict=True):
-        cal = result.by_joint(s.joint)
+        # a frozen ServoSpec has what ServoUnits reads; the protocol declares its fields
+        # writable, so the checker refuses it as is
+        cal = cast(ServoUnits, result.by_joint(s.joint))
         ends = [cal.zero_ticks + ticks_per_rad(cal) * q for q in (lo, hi) if math.isfinite(q)]
         if ends and not 0 <= min(ends) <= max(ends) <= TICKS_PER_REV - 1:
             notes.append(f"joint {s.joint} (servo ID {s.id}): its limits need ticks "

@@ -39,7 +39,7 @@ from inbetween.drivers.errors import DriverError
 from ._config import DriverConfig, EndReport
 from ._control_table import CURRENT_UNIT_A, ControlTable, Item, load_control_table
 from ._cycle_read import ReadPlan, plan_read
-from ._replies import MatchedPacketHandler
+from ._replies import MatchedPacketHandler, result_text
 from ._round_trip import (
     CycleFigures,
     RoundTrip,
@@ -62,7 +62,7 @@ from ._sdk_port import (
     write_bytes,
     write_item,
 )
-from ._sync_read import Feedback, ReadBlock, SyncReader, describe_hardware_error, result_text
+from ._sync_read import Feedback, ReadBlock, SyncReader, describe_hardware_error
 from ._units import ticks_per_rad
 
 if TYPE_CHECKING:  # typing only: importing the models would import MuJoCo
@@ -195,6 +195,18 @@ class DynamixelArm:
         self.watchdog_ms = 0  # the Bus Watchdog armed on every servo, ms (0 = disarmed)
         self._paced = _Pacing()
 
+    @property
+    def _port(self) -> SdkPort:
+        """The open port: every exchange comes after :meth:`open`."""
+        assert self.port is not None, "the port is not open"
+        return self.port
+
+    @property
+    def _cycle_reader(self) -> SyncReader:
+        """The cycle's read: made by :meth:`open`."""
+        assert self._reader is not None, "the port is not open"
+        return self._reader
+
     # -- connection ----------------------------------------------------------------------
 
     @classmethod
@@ -250,7 +262,7 @@ class DynamixelArm:
                              else math.nan for t in self.tables])
         signed_ratio = np.array([s.gear_ratio * s.direction for s in self.servos])
         self._reader = SyncReader(
-            self.port, self.ph, self.ids, block, fast=fast,
+            self._port, self.ph, self.ids, block, fast=fast,
             zero_ticks=self._zero, scale=self._scale, vel_unit=vel_unit, gear_ratio=signed_ratio,
             clock=self.clock)
 
@@ -266,10 +278,10 @@ class DynamixelArm:
         firmware = [self._read(i, t, "Firmware Version", confirm=True)
                     for i, t in zip(self.ids, self.tables, strict=True)]
         plan = plan_read(self.tables, firmware, self.ids, velocity=cfg.read_velocity,
-                         strategy=strategy, return_delay_ms=self.port.return_delay_ms,
-                         tx_ms_per_byte=self.port.tx_time_per_byte, goal_bytes=self._goal.size)
+                         strategy=strategy, return_delay_ms=self._port.return_delay_ms,
+                         tx_ms_per_byte=self._port.tx_time_per_byte, goal_bytes=self._goal.size)
         for servo_id in self.ids if plan.indirect_map else ():
-            write_bytes(self.port, self.ph, self.port_name, servo_id, plan.indirect_address,
+            write_bytes(self._port, self.ph, self.port_name, servo_id, plan.indirect_address,
                         plan.indirect_map, "the feedback's Indirect Addresses")
         self.read_plan = plan
         self._make_reader(plan.block, plan.fast)
@@ -304,11 +316,11 @@ class DynamixelArm:
     # -- small reads and writes ----------------------------------------------------------
 
     def _write(self, servo_id: int, table: ControlTable, name: str, value: int) -> None:
-        write_item(self.port, self.ph, self.port_name, servo_id, table, name, value)
+        write_item(self._port, self.ph, self.port_name, servo_id, table, name, value)
 
     def _read(self, servo_id: int, table: ControlTable, name: str, signed: bool = False, *,
               confirm: bool = False, patient: bool = True, drift_per_s: float = 0.0) -> int:
-        return read_item(self.port, self.ph, self.port_name, servo_id, table, name, signed,
+        return read_item(self._port, self.ph, self.port_name, servo_id, table, name, signed,
                          confirm=confirm, patient=patient, drift_per_s=drift_per_s)
 
     def _present_ticks(self, servo_id: int, table: ControlTable, j: int) -> int:
@@ -332,7 +344,7 @@ class DynamixelArm:
     def scan(self, ids: Sequence[int] | None = None) -> ScanResult:
         """Ping ``ids`` (default: the map's) and compare with the map: an inspectable result."""
         every = (*self.servos, *self.shadows)
-        return scan_port(self.port, self.ph, self.port_name,
+        return scan_port(self._port, self.ph, self.port_name,
                          ids if ids is not None else tuple(s.id for s in every),
                          expected={s.id: s.model for s in every}, patient=True)
 
@@ -354,7 +366,7 @@ class DynamixelArm:
                 raise DriverError(f"{self.port_name}: servo ID {servo_id}: Status Return Level 0 "
                                   f"answers pings only; set it to 1 or 2")
             self._write(servo_id, table, "Return Delay Time", cfg.return_delay_us // 2)
-        self.port.return_delay_ms = (cfg.return_delay_us // 2) * 2e-3
+        self._port.return_delay_ms = (cfg.return_delay_us // 2) * 2e-3
         self._choose_read()
         self._size_deadline()
         for j, (servo_id, table) in enumerate(zip(self.ids, self.tables, strict=True)):
@@ -429,12 +441,12 @@ class DynamixelArm:
     def _size_deadline(self) -> None:
         """Measure the round trip (or take ``config.latency_ms``), set the port's allowance,
         and note the cycle's read deadline and the highest rate it allows."""
-        cfg, port = self.config, self.port
+        cfg, port = self.config, self._port
         if cfg.latency_ms is not None:
             allowance = latency = cfg.latency_ms
             how = f"allowance {allowance:.2f} ms beyond the wire (given)"
         else:
-            read = self._reader
+            read = self._cycle_reader
             rt = measure_round_trip(
                 port, self.ph, self.ids, pings_per_servo=cfg.round_trip_pings,
                 margin=cfg.deadline_margin, cycle_read=lambda: read.read().ok,
@@ -450,7 +462,7 @@ class DynamixelArm:
                    f"of {rt.reads}{_strays(rt.reads_stray)}; allowance {allowance:.2f} ms "
                    f"beyond the wire")
         port.allowance_ms = allowance
-        read = self._reader
+        read = self._cycle_reader
         self.cycle = cycle_figures(
             len(self.ids), self._goal.size, read.length, fast=read.fast,
             tx_ms_per_byte=port.tx_time_per_byte, return_delay_ms=port.return_delay_ms,
@@ -469,9 +481,10 @@ class DynamixelArm:
     def _read_wire_ms(self) -> float:
         """The cycle's read alone (request and replies) on the wire with the return delays,
         ms."""
-        return read_wire_ms(len(self.ids), self._reader.length, fast=self._reader.fast,
-                            tx_ms_per_byte=self.port.tx_time_per_byte,
-                            return_delay_ms=self.port.return_delay_ms)
+        reader, port = self._cycle_reader, self._port
+        return read_wire_ms(len(self.ids), reader.length, fast=reader.fast,
+                            tx_ms_per_byte=port.tx_time_per_byte,
+                            return_delay_ms=port.return_delay_ms)
 
     def _tighten_limits(self, j: int, servo_id: int, table: ControlTable) -> None:
         lo_t = self._read(servo_id, table, "Min Position Limit", signed=True, confirm=True)
@@ -519,6 +532,7 @@ class DynamixelArm:
 
     def _send(self, q: np.ndarray) -> None:
         sw = self._sw
+        assert sw is not None, "the port is not open"   # open() makes the Sync Write
         size = self._goal.size
         for servo_id, t in zip(self.ids, self.goal_ticks(q).tolist(), strict=True):
             sw.data_dict[servo_id] = t.to_bytes(size, "little", signed=True)
@@ -572,7 +586,7 @@ class DynamixelArm:
     def read_state(self, check: bool = False) -> Feedback:
         """One Sync Read of position (+ velocity, current/load). Never raises for a silent or
         faulted servo unless ``check``: the :class:`Feedback` says which servo and what."""
-        fb = self.last_feedback = self._reader.read()
+        fb = self.last_feedback = self._cycle_reader.read()
         late_ms = self.port.overrun_ms() if self.port is not None else 0.0
         if late_ms > 0:
             self._widen(late_ms)
@@ -598,7 +612,7 @@ class DynamixelArm:
         fb: Feedback | None = None
         speed = np.where(np.isfinite(self.velocity_limit), self.velocity_limit, 0.0)
         for k in range(CONFIRM_READS):
-            with self.port.patient(patience_ms(k)):   # not a stream's cycle: wait for it
+            with self._port.patient(patience_ms(k)):   # not a stream's cycle: wait for it
                 fb = self.read_state()
             if fb.alert_ids:
                 bits = {i: self._read(i, self.tables[self.ids.index(i)],
@@ -660,8 +674,10 @@ class DynamixelArm:
         items = (table.item("Hardware Error Status"), table.item("Bus Watchdog"))
         start = min(it.address for it in items)
         length = max(it.address + it.size for it in items) - start
+        data: bytes | None = None
+        res, err = dynamixel_sdk.COMM_TX_FAIL, 0   # set by the first try (TRIES >= 1)
         for _ in range(TRIES):
-            data, res, err = read_bytes(self.port, self.ph, servo_id, start, length,
+            data, res, err = read_bytes(self._port, self.ph, servo_id, start, length,
                                         try_index=None)
             if data is not None or (res == dynamixel_sdk.COMM_SUCCESS and err & 0x7F):
                 break
@@ -685,9 +701,9 @@ class DynamixelArm:
         reading as the new baseline of its Realtime Tick."""
         plan = self.read_plan
         if plan is not None and plan.indirect_map:
-            write_bytes(self.port, self.ph, self.port_name, servo_id, plan.indirect_address,
+            write_bytes(self._port, self.ph, self.port_name, servo_id, plan.indirect_address,
                         plan.indirect_map, "the feedback's Indirect Addresses")
-        self._reader.forget(servo_id)
+        self._cycle_reader.forget(servo_id)
 
     def reboot(self, servo_id: int) -> None:
         """Reboot a faulted servo and restore its streaming setup (torque back on if it was)."""

@@ -131,6 +131,9 @@ def plan_read(tables: Sequence[ControlTable], firmware: Sequence[int], ids: Sequ
     per_servo = [feedback_items(t, velocity) for t in tables]
     direct = [ReadBlock.of_items(items) for items in per_servo]
     indirect = [indirect_block(t, items) for t, items in zip(tables, per_servo, strict=True)]
+    # The blocks without the Nones: the same list as ``indirect`` whenever an indirect
+    # strategy is possible, the only case in which it is read.
+    mapped = [b for b in indirect if b is not None]
     can: dict[str, str] = {}     # strategy: why not ("" = can)
     if not _shared(direct):
         can["sync"] = "the feedback items sit at different addresses on different servos"
@@ -145,7 +148,7 @@ def plan_read(tables: Sequence[ControlTable], firmware: Sequence[int], ids: Sequ
         k = [b is None for b in indirect].index(True)
         can["indirect"] = f"servo ID {ids[k]} ({tables[k].model_name}) has no room for an " \
                           f"indirect block of the feedback"
-    elif not _shared([b[0] for b in indirect]) or len({b[1] for b in indirect}) != 1 or len(
+    elif not _shared([b[0] for b in mapped]) or len({b[1] for b in mapped}) != 1 or len(
             {t.item("Indirect Address 1").address for t in tables}) != 1:
         can["indirect"] = "the indirect blocks sit at different addresses on different servos"
     else:
@@ -154,7 +157,7 @@ def plan_read(tables: Sequence[ControlTable], firmware: Sequence[int], ids: Sequ
     n = len(tables)
 
     def block_of(s: str) -> ReadBlock:
-        return indirect[0][0] if s.endswith("indirect") else direct[0]
+        return mapped[0][0] if s.endswith("indirect") else direct[0]
 
     def rate(s: str) -> float:
         return wire_limit_hz(s, n, block_of(s).length, tx_ms_per_byte=tx_ms_per_byte,
@@ -178,7 +181,7 @@ def plan_read(tables: Sequence[ControlTable], firmware: Sequence[int], ids: Sequ
         left = [f"{s} ({can[s]})" for s in AUTO_STRATEGIES if can[s]]
         why = ("the fastest on the wire with a reply per servo"
                + (f"; not {'; '.join(left)}" if left else ""))
-    indirect_map = indirect[0][1] if chosen.endswith("indirect") else b""
+    indirect_map = mapped[0][1] if chosen.endswith("indirect") else b""
     address = tables[0].item("Indirect Address 1").address if indirect_map else 0
     return ReadPlan(chosen, block_of(chosen), chosen.startswith("fast"), indirect_map, address,
                     f"{why}: {block_of(chosen).length} bytes a servo, wire limit "

@@ -46,7 +46,7 @@ from dynamixel_sdk.robotis_def import (
     INST_SYNC_READ,
 )
 
-__all__ = ["RX_MISMATCH", "MatchedPacketHandler", "status_mismatch"]
+__all__ = ["RX_MISMATCH", "MatchedPacketHandler", "result_text", "status_mismatch"]
 
 #: The result of an exchange whose reply belongs to another request (beside the SDK's
 #: ``COMM_*`` codes, which are all in -1000 … -9000 and never this).
@@ -109,8 +109,11 @@ class MatchedPacketHandler(dynamixel_sdk.Protocol2PacketHandler):
         self.mismatches += 1
         return RX_MISMATCH
 
-    def txRxPacket(self, port: dynamixel_sdk.PortHandler,  # noqa: N802 (the SDK's name)
-                   txpacket: list[int]) -> tuple[list[int] | None, int, int]:
+    # The SDK's name. Its return type is inferred from its own COMM_* literals; this one also
+    # returns RX_MISMATCH (by design), which no annotation of the override can square with.
+    def txRxPacket(  # noqa: N802  # pyright: ignore[reportIncompatibleMethodOverride]
+            self, port: dynamixel_sdk.PortHandler,
+            txpacket: list[int]) -> tuple[list[int] | None, int, int]:
         servo_id, inst = txpacket[PKT_ID], txpacket[PKT_INSTRUCTION]
         read_length = (_word(txpacket[PKT_PARAMETER0 + 2], txpacket[PKT_PARAMETER0 + 3])
                        if inst == INST_READ else 0)
@@ -142,3 +145,16 @@ class MatchedPacketHandler(dynamixel_sdk.Protocol2PacketHandler):
         if why:
             return rxpacket, self.reject(why), 0
         return rxpacket, COMM_SUCCESS, rxpacket[PKT_ERROR]
+
+
+def result_text(ph: dynamixel_sdk.Protocol2PacketHandler, result: int, error: int) -> str:
+    """The SDK's words for a communication result and a status ERR byte (and ours for a
+    rejected reply, with the reason the packet handler noted)."""
+    if result == RX_MISMATCH:
+        why = getattr(ph, "last_mismatch", "")
+        return "reply rejected: it answers another request" + (f" ({why})" if why else "")
+    if result != dynamixel_sdk.COMM_SUCCESS:
+        return ph.getTxRxResult(result)
+    if error & 0x80:
+        return "hardware alert (read Hardware Error Status)"
+    return ph.getRxPacketError(error) if error else "ok"

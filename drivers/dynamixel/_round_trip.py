@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import dynamixel_sdk
 import numpy as np
+from dynamixel_sdk.protocol2_packet_handler import Protocol2PacketHandler
 
 from ._sdk_port import SdkPort
 
@@ -75,7 +76,7 @@ class RoundTrip:
     reads_stray: int = 0
 
 
-def measure_round_trip(port: SdkPort, ph: dynamixel_sdk.PacketHandler, ids: Sequence[int], *,
+def measure_round_trip(port: SdkPort, ph: Protocol2PacketHandler, ids: Sequence[int], *,
                        pings_per_servo: int = 20, margin: float = 2.0,
                        floor_ms: float = 1.0, cycle_read: Callable[[], bool] | None = None,
                        cycle_read_wire_ms: float = 0.0, cycle_reads: int = 10) -> RoundTrip:
@@ -153,7 +154,9 @@ def _settle(port: SdkPort) -> None:
 def _time_reads(port: SdkPort, read: Callable[[], bool] | None, n: int) -> list[float]:
     """``n`` calls of ``read`` timed on the port's clock, ms (the answered ones)."""
     out: list[float] = []
-    for _ in range(n if read is not None else 0):
+    if read is None:
+        return out
+    for _ in range(n):
         t0 = port.clock()
         ok = read()
         t1 = port.clock()

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import dynamixel_sdk
+from dynamixel_sdk.protocol2_packet_handler import Protocol2PacketHandler
 
 from inbetween.drivers.errors import DriverError
 
@@ -105,7 +106,7 @@ class ScanResult:
         }
 
 
-def scan_port(port: dynamixel_sdk.PortHandler, ph: dynamixel_sdk.PacketHandler,
+def scan_port(port: dynamixel_sdk.PortHandler, ph: Protocol2PacketHandler,
               port_name: str, ids: Sequence[int], expected: dict[int, str] | None = None,
               tries: int = 3, *, patient: bool = False) -> ScanResult:
     """Ping every ID in ``ids`` on an open SDK port (up to ``tries`` times each, so that one
@@ -168,14 +169,14 @@ def scan_port(port: dynamixel_sdk.PortHandler, ph: dynamixel_sdk.PacketHandler,
     )
 
 
-def _model_number(ph: dynamixel_sdk.PacketHandler, port: dynamixel_sdk.PortHandler,
+def _model_number(ph: Protocol2PacketHandler, port: dynamixel_sdk.PortHandler,
                   servo_id: int, try_index: int, patient: bool) -> int | None:
     with patient_port(port, patience_ms(try_index) if patient else 0.0):
         number, res, _ = ph.ping(port, servo_id)
     return number if res == dynamixel_sdk.COMM_SUCCESS else None
 
 
-def _byte(ph: dynamixel_sdk.PacketHandler, port: dynamixel_sdk.PortHandler, servo_id: int,
+def _byte(ph: Protocol2PacketHandler, port: dynamixel_sdk.PortHandler, servo_id: int,
           address: int, try_index: int, patient: bool) -> int | None:
     data, _, _ = read_bytes(port, ph, servo_id, address, 1,
                             try_index=try_index if patient else None)

@@ -19,15 +19,16 @@ import math
 import select
 import time
 from collections.abc import Callable, Iterator
-from typing import Protocol
+from typing import Any, Literal, Protocol, cast
 
 import dynamixel_sdk
 import dynamixel_sdk.port_handler as _sdk_port
+from dynamixel_sdk.protocol2_packet_handler import Protocol2PacketHandler
 
 from inbetween.drivers.errors import DriverError
 
 from ._control_table import ControlTable
-from ._sync_read import result_text
+from ._replies import result_text
 
 __all__ = [
     "CONFIRM_READS",
@@ -136,6 +137,7 @@ class SdkPort(dynamixel_sdk.PortHandler):
             self.least_deadline_ms = saved
 
     def readPort(self, length: int) -> bytes:  # noqa: N802 (the SDK's name)
+        assert self.ser is not None   # the SDK reads only from an open port
         data = self.ser.read(length)
         if not data:
             self._await_bytes()
@@ -160,7 +162,7 @@ class SdkPort(dynamixel_sdk.PortHandler):
         except (OSError, ValueError):
             pass
 
-    def writePort(self, packet: list[int] | bytes) -> int:  # noqa: N802 (the SDK's name)
+    def writePort(self, packet: list[int] | bytes) -> int | None:  # noqa: N802 (the SDK's name)
         self._tx_pending += len(packet)
         return super().writePort(packet)
 
@@ -229,10 +231,10 @@ class GivenSerialPort(SdkPort):
         super().__init__(name)
         self._given = ser
 
-    def setupPort(self, cflag_baud: int) -> bool:  # noqa: N802 (the SDK's name)
+    def setupPort(self, cflag_baud: int) -> Literal[True]:  # noqa: N802 (the SDK's name)
         self.ser = self._given
-        try:
-            self.ser.baudrate = self.baudrate
+        try:   # SerialLike leaves ``baudrate`` out: set where the object has one
+            cast(Any, self.ser).baudrate = self.baudrate
         except (AttributeError, ValueError):
             pass
         self.is_open = True
@@ -328,7 +330,7 @@ def patient_port(ph: dynamixel_sdk.PortHandler,
     return ph.patient(least_ms) if isinstance(ph, SdkPort) else contextlib.nullcontext()
 
 
-def write_item(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, servo_id: int,
+def write_item(ph: SdkPort, packets: Protocol2PacketHandler, name: str, servo_id: int,
                table: ControlTable, item: str, value: int) -> None:
     """Write ``value`` (raw units; negative values wrap to the item's width) to one item of
     one servo; a lost or mismatched status is asked again (``TRIES`` times), a servo's
@@ -337,6 +339,7 @@ def write_item(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, ser
     it = table.item(item)
     fn = {1: packets.write1ByteTxRx, 2: packets.write2ByteTxRx, 4: packets.write4ByteTxRx}[it.size]
     raw = int(value) & ((1 << (8 * it.size)) - 1)
+    res, err = dynamixel_sdk.COMM_TX_FAIL, 0   # set by the first try (TRIES >= 1)
     for k in range(TRIES):
         with patient_port(ph, patience_ms(k)):
             res, err = fn(ph, servo_id, it.address, raw)
@@ -347,11 +350,12 @@ def write_item(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, ser
                           f"{result_text(packets, res, err)}")
 
 
-def write_bytes(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, servo_id: int,
+def write_bytes(ph: SdkPort, packets: Protocol2PacketHandler, name: str, servo_id: int,
                 address: int, data: bytes, what: str) -> None:
     """Write ``data`` at ``address`` of one servo in one Write, then read it back until two
     reads agree with it (asked again when a reply is lost); a DriverError names the port
     ``name``, the servo ID and ``what`` was written."""
+    res, err = dynamixel_sdk.COMM_TX_FAIL, 0   # set by the first try (TRIES >= 1)
     for k in range(TRIES):
         with patient_port(ph, patience_ms(k)):
             res, err = packets.writeTxRx(ph, servo_id, address, len(data), list(data))
@@ -373,8 +377,9 @@ def write_bytes(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, se
                       f"{result_text(packets, res, err)}")
 
 
-def read_bytes(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, servo_id: int, address: int,
-               length: int, *, try_index: int | None = 0) -> tuple[bytes | None, int, int]:
+def read_bytes(ph: dynamixel_sdk.PortHandler, packets: Protocol2PacketHandler, servo_id: int,
+               address: int, length: int, *,
+               try_index: int | None = 0) -> tuple[bytes | None, int, int]:
     """One Read of ``length`` bytes at ``address``, as patient as try ``try_index`` (0 the
     first) of a setup exchange, or at the port's own deadline (``None``: a read between a
     stream's cycles): ``(data, result, error)``; ``data`` is None unless the servo answered
@@ -392,7 +397,7 @@ def _agree(a: int, b: int, drift: float) -> bool:
     return a == b or (drift > 0 and abs(a - b) <= drift + 1)
 
 
-def read_item(ph: SdkPort, packets: dynamixel_sdk.PacketHandler, name: str, servo_id: int,
+def read_item(ph: SdkPort, packets: Protocol2PacketHandler, name: str, servo_id: int,
               table: ControlTable, item: str, signed: bool = False, *,
               confirm: bool = False, patient: bool = True, drift_per_s: float = 0.0) -> int:
     """Read one item of one servo (raw units, two's complement when ``signed``).

@@ -36,17 +36,25 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import dynamixel_sdk
 import numpy as np
-from dynamixel_sdk.protocol2_packet_handler import PKT_ERROR, PKT_ID, PKT_LENGTH_H, PKT_LENGTH_L
+from dynamixel_sdk.protocol2_packet_handler import (
+    PKT_ERROR,
+    PKT_ID,
+    PKT_LENGTH_H,
+    PKT_LENGTH_L,
+)
 
 from ._control_table import Item
-from ._replies import RX_MISMATCH, status_mismatch
+from ._replies import RX_MISMATCH, MatchedPacketHandler, status_mismatch
 from ._ticks import TickGuard
 
-__all__ = ["Feedback", "ReadBlock", "SyncReader", "describe_hardware_error", "result_text"]
+if TYPE_CHECKING:  # typing only: _sdk_port imports this module
+    from ._sdk_port import SdkPort
+
+__all__ = ["Feedback", "ReadBlock", "SyncReader", "describe_hardware_error"]
 
 _NOT_FRESH = ("stale", "unsure", "frozen")   # tick verdicts of a frame that is not the answer
 _HW_ERROR_BITS = {0: "input voltage", 2: "overheating", 3: "motor encoder",
@@ -65,19 +73,6 @@ def describe_hardware_error(bits: int) -> str:
     """
     words = [w for b, w in _HW_ERROR_BITS.items() if bits & (1 << b)]
     return ", ".join(words) or (f"unknown bits 0x{bits:02X}" if bits else "none")
-
-
-def result_text(ph: dynamixel_sdk.PacketHandler, result: int, error: int) -> str:
-    """The SDK's words for a communication result and a status ERR byte (and ours for a
-    rejected reply, with the reason the packet handler noted)."""
-    if result == RX_MISMATCH:
-        why = getattr(ph, "last_mismatch", "")
-        return "reply rejected: it answers another request" + (f" ({why})" if why else "")
-    if result != dynamixel_sdk.COMM_SUCCESS:
-        return ph.getTxRxResult(result)
-    if error & 0x80:
-        return "hardware alert (read Hardware Error Status)"
-    return ph.getRxPacketError(error) if error else "ok"
 
 
 @dataclass(frozen=True, eq=False)
@@ -268,13 +263,13 @@ class SyncReader:
     ``zero_ticks`` and ``scale`` (ticks per rad, signed) convert positions; ``vel_unit``
     (rad/s per raw unit at the servo) and ``gear_ratio`` (signed by direction) velocities.
     ``port`` is an :class:`~drivers.dynamixel._sdk_port.SdkPort` (its deadline and
-    ``timed_out``); ``ph`` ideally a :class:`~drivers.dynamixel._replies.MatchedPacketHandler`
+    ``timed_out``); ``ph`` a :class:`~drivers.dynamixel._replies.MatchedPacketHandler`
     (it notes each rejection); ``clock`` stamps each :class:`Feedback`, s. With a ``tick``
     value in the block, stale frames are told by it (:attr:`ticks`, a
     :class:`~drivers.dynamixel._ticks.TickGuard`; :meth:`forget` a servo the host rebooted).
     """
 
-    def __init__(self, port: dynamixel_sdk.PortHandler, ph: dynamixel_sdk.PacketHandler,
+    def __init__(self, port: SdkPort, ph: MatchedPacketHandler,
                  ids: Sequence[int], items: dict[str, Item] | ReadBlock, *, fast: bool,
                  zero_ticks: np.ndarray, scale: np.ndarray, vel_unit: np.ndarray,
                  gear_ratio: np.ndarray, clock: Callable[[], float] = time.monotonic) -> None:
@@ -316,6 +311,7 @@ class SyncReader:
                 self._restarted.append(self.ids[k])
 
     def _drop(self, k: int, tick: int, got_s: float, verdict: str) -> None:
+        assert self.ticks is not None   # only a tick verdict (from _judge) drops a frame
         self.ticks.reject(k, tick, self._sent_s, got_s, verdict)
         if verdict == "frozen":
             if self.ids[k] not in self._frozen:

@@ -23,11 +23,17 @@ TICKS_PER_REV = 4096
 
 
 class ServoUnits(Protocol):
-    """What the conversions need of a joint's servo (a ``models.ServoSpec`` has it)."""
+    """What the conversions need of a joint's servo (a ``models.ServoSpec`` has it). Read
+    only: a frozen dataclass satisfies it."""
 
-    zero_ticks: int
-    direction: int
-    gear_ratio: float
+    @property
+    def zero_ticks(self) -> int: ...
+
+    @property
+    def direction(self) -> int: ...
+
+    @property
+    def gear_ratio(self) -> float: ...
 
 
 def rad_per_tick(servo: ServoUnits) -> float:

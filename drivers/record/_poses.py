@@ -198,12 +198,12 @@ def terminal_events(file_in: TextIO | None = None,
     Yields:
         each line read, without its newline (``""`` for a bare Enter).
     """
-    file_in = file_in if file_in is not None else sys.stdin
-    file_out = file_out if file_out is not None else sys.stderr
+    lines_in: TextIO = file_in if file_in is not None else sys.stdin
+    prompt_out: TextIO = file_out if file_out is not None else sys.stderr
     while True:
-        file_out.write("move the arm; Enter captures the pose, q + Enter finishes > ")
-        file_out.flush()
-        line = file_in.readline()
+        prompt_out.write("move the arm; Enter captures the pose, q + Enter finishes > ")
+        prompt_out.flush()
+        line = lines_in.readline()
         if not line:
             return
         yield line.rstrip("\n")

@@ -233,6 +233,7 @@ class PositionReader:
                 self.budget.cycle(np.zeros(len(arm.ids), dtype=bool), t)
                 return t, q
             self.failures += 1
+        assert fb is not None  # the loop ran: RecordConfig refuses retries < 0
         lacked = ~np.isfinite(fb.position_rad)
         if not lacked.any():   # a status error with data: every servo's reading is in doubt
             lacked[:] = True

@@ -19,10 +19,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypedDict
 
 import numpy as np
 
-__all__ = ["BudgetVerdict", "FailureBudget", "default_max_consecutive", "window_cycles"]
+__all__ = ["BudgetSummary", "BudgetVerdict", "FailureBudget", "default_max_consecutive",
+           "window_cycles"]
 
 
 def default_max_consecutive(max_outage_s: float, rate_hz: float, feedback_every: int) -> int:
@@ -74,6 +76,22 @@ class BudgetVerdict:
     consecutive: int
     in_window: int
     why: str
+
+
+class BudgetSummary(TypedDict):
+    """What :meth:`FailureBudget.summary` reports, each ``{servo's name: value}``.
+
+    Attributes:
+        failures: failed cycles.
+        longest_run: the most failed cycles in a row.
+        longest_outage_s: the longest time between two good readings, s.
+        peak_share: the largest share of failed cycles any window held, 0..1.
+    """
+
+    failures: dict[str, int]
+    longest_run: dict[str, int]
+    longest_outage_s: dict[str, float]
+    peak_share: dict[str, float]
 
 
 class FailureBudget:
@@ -170,7 +188,7 @@ class FailureBudget:
         return BudgetVerdict(k, int(self.consecutive[k]), int(self.in_window[k]),
                              "consecutive" if over_run[k] else "window")
 
-    def summary(self, names: Sequence[str]) -> dict[str, dict[str, float]]:
+    def summary(self, names: Sequence[str]) -> BudgetSummary:
         """``{figure: {name: value}}``: failures, longest run, longest outage (s), peak share."""
         return {
             "failures": {n: int(v) for n, v in zip(names, self.failures, strict=True)},

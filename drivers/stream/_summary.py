@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from ._budget import BudgetSummary
+
 __all__ = ["StreamFault", "StreamSummary", "summarise"]
 
 
@@ -131,7 +133,7 @@ def summarise(
     send_times: list[float], missed: int, soft_s: float, clip_s: float, err_sq: np.ndarray,
     err_max: np.ndarray, err_count: int, clamps: np.ndarray, read_failures: int,
     faults: tuple[StreamFault, ...], end_state: str, end_ok: bool, notes: tuple[str, ...],
-    log_path: str | None, *, budget: dict[str, dict[str, float]] | None = None,
+    log_path: str | None, *, budget: BudgetSummary | None = None,
 ) -> StreamSummary:
     """Sum a stream up.
 

@@ -57,9 +57,13 @@ class Plant(Protocol):
     damping and friction, or whatever else acts on it. Joints that no servo drives get their
     present position as goal (held where they are)."""
 
-    position_rad: np.ndarray
-    velocity_rad_s: np.ndarray
-    effort_nm: np.ndarray
+    # Read-only here: the bus only reads them (a plant may keep them as plain attributes).
+    @property
+    def position_rad(self) -> np.ndarray: ...
+    @property
+    def velocity_rad_s(self) -> np.ndarray: ...
+    @property
+    def effort_nm(self) -> np.ndarray: ...
 
     def advance(self, t_s: float, goal_rad: np.ndarray) -> None: ...
 
@@ -318,7 +322,9 @@ class VirtualBus:
         goal = np.array(plant.position_rad, dtype=float, copy=True)
         for s, j, units in coupled:
             if s.get("Torque Enable"):
-                goal[j] = float(rad_from_ticks(units, s.reported_from_motor(s.profile_ticks)))
+                # fractional ticks: rad_from_ticks declares int | ndarray, so as a 0-d array
+                ticks = np.asarray(s.reported_from_motor(s.profile_ticks))
+                goal[j] = float(rad_from_ticks(units, ticks))
             else:
                 goal[j] = math.nan   # torque off: the joint is free
         plant.advance(now, goal)

@@ -87,7 +87,7 @@ def attach_hand(bus: VirtualBus | VirtualSerial, hardware: HardwareMap, arm: Arm
         arm: the arm (its joint names, in the order of the hand's ``(n_joints,)`` arrays).
         hand: the hand; it replaces any plant coupled before.
     """
-    bus = getattr(bus, "bus", bus)
+    target = bus.bus if isinstance(bus, VirtualSerial) else bus
     by_joint = {s.joint: s for s in hardware.servos}
     missing = [j for j in arm.joint_names if j not in by_joint]
     if missing:
@@ -95,7 +95,7 @@ def attach_hand(bus: VirtualBus | VirtualSerial, hardware: HardwareMap, arm: Arm
     if hand.position_rad.shape[0] != len(arm.joint_names):
         raise DriverError(f"hand: {hand.position_rad.shape[0]} joints for an arm of "
                           f"{len(arm.joint_names)}")
-    bus.couple(hand, {by_joint[j].id: (k, by_joint[j]) for k, j in enumerate(arm.joint_names)})
+    target.couple(hand, {by_joint[j].id: (k, by_joint[j]) for k, j in enumerate(arm.joint_names)})
 
 
 def sway(arm: Arm, *, period_s: float = 4.0, amplitude_rad: float = 0.35) -> Sampler:

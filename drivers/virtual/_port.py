@@ -23,6 +23,7 @@ import threading
 import time
 import tty
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Literal, cast
 
 import dynamixel_sdk
 import numpy as np
@@ -35,6 +36,9 @@ from inbetween.planner import Arm
 
 from ._bus import VirtualBus
 from ._servo import VirtualServo
+
+if TYPE_CHECKING:
+    import serial
 
 __all__ = ["VirtualSerial", "attach", "pty_baud", "serve_pty"]
 
@@ -125,10 +129,11 @@ def attach(port_handler: dynamixel_sdk.PortHandler,
     ser = bus_or_serial if isinstance(bus_or_serial, VirtualSerial) \
         else VirtualSerial(bus_or_serial, port=port_handler.getPortName() or "virtual")
 
-    def setup_port(cflag_baud: int) -> bool:
+    def setup_port(cflag_baud: int) -> Literal[True]:
         ser.baudrate = port_handler.baudrate
         ser.open()
-        port_handler.ser = ser
+        # The SDK types its port as serial.Serial; it uses only the part VirtualSerial has.
+        port_handler.ser = cast("serial.Serial", ser)
         port_handler.is_open = True
         ser.reset_input_buffer()
         port_handler.tx_time_per_byte = (1000.0 / port_handler.baudrate) * 10.0

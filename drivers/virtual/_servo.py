@@ -75,7 +75,7 @@ _RANGES: dict[str, tuple[int, int]] = {
 }
 
 
-def _decode(raw: bytes, signed: bool) -> int:
+def _decode(raw: bytes | bytearray, signed: bool) -> int:
     return int.from_bytes(raw, "little", signed=signed)
 
 
@@ -457,6 +457,7 @@ class VirtualServo:
         self.set("Present Input Voltage", round(spec.nominal_voltage_v * 10 + noise))
         self.set("Present Temperature", round(self.temperature_c))
         # ms since power-on (or the last reboot) on the bus clock, wrapping after 32767
+        assert self.t_s is not None and self._boot_s is not None   # advance() set both
         self.set("Realtime Tick", int((self.t_s - self._boot_s) * 1000) % 32768)
         moving = abs(vel_units) > self.get("Moving Threshold")
         self.set("Moving", int(moving))

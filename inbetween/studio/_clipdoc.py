@@ -200,8 +200,9 @@ def canonical_at(value: Any, path: tuple[str, ...]) -> Any:
 
 def _new_table(value: dict, path: tuple[str, ...]) -> Any:
     """A new table: a ``[section.name]`` table for clip sections, inline deeper down."""
-    if len(path) <= 2 and path[0] in ("tracks", "weights", "poses", "effector"):
-        table = tomlkit.table(is_super_table=len(path) == 1 and path[0] != "effector")
+    section = path[0]  # taken before the length test, which the checker narrows to ()
+    if len(path) <= 2 and section in ("tracks", "weights", "poses", "effector"):
+        table = tomlkit.table(is_super_table=len(path) == 1 and section != "effector")
         for k, v in value.items():
             if isinstance(v, dict):
                 table[k] = _new_table(v, (*path, k))

@@ -136,6 +136,7 @@ class ArmLink:
                 drv = self._drv
             else:
                 drv = self._drv = self._open()
+            assert drv is not None  # limp mode keeps its driver open
             try:
                 self._guarded(drv.prepare, "live mode: prepare")
                 if drv.config.watchdog_s > 0:   # as play: a stalled studio stops the servos
@@ -244,6 +245,7 @@ class ArmLink:
             if self.mode != "live":
                 raise StudioError("live mode is off: POST /api/live {\"on\": true} first", 409)
             drv = self._drv
+            assert drv is not None  # live mode keeps its driver open
             q = np.clip(np.asarray(q_rad, dtype=float), drv.lower, drv.upper)
             with self._sent:
                 self._target = q
@@ -292,6 +294,7 @@ class ArmLink:
             if self.mode != "limp":
                 return self.status()
             drv = self._drv
+            assert drv is not None  # limp mode keeps its driver open
             try:
                 self._guarded(drv.prepare, "torque on")   # goal = present pose, torque on
                 drv.finish("hold")
@@ -304,9 +307,10 @@ class ArmLink:
         with self.lock:
             if self.mode == "playing":
                 raise StudioError("the arm is playing the clip: stop it first", 409)
-            if self._drv is not None:
+            held = self._drv
+            if held is not None:
                 with self._bus:
-                    return self._guarded(lambda: self._drv.read_state_confirmed().position_rad,
+                    return self._guarded(lambda: held.read_state_confirmed().position_rad,
                                          "capture")
             drv = self._open()
             try:
@@ -371,8 +375,8 @@ class ArmLink:
             faults = ([f.message for f in s.faults] if s is not None
                       else list(result.scan.problems()))
             stopped = s is not None and s.stop_reason == "interrupted" and self._stop.is_set()
-            message = (f"stopped after {s.cycles} cycles; arm left in {s.end_state}" if stopped
-                       else result.message)
+            message = (f"stopped after {s.cycles} cycles; arm left in {s.end_state}"
+                       if stopped and s is not None else result.message)  # stopped: s is set
             self._play = self._play_status(
                 False, 1.0 if s is not None and s.stop_reason == "completed" else
                 self._play["progress"], s.cycles if s is not None else 0,
@@ -415,6 +419,9 @@ class ArmLink:
                 self._stop_live()
             notes: list[str] = []
             try:
+                # live or limp (idle and playing returned above): the driver is open; inside
+                # the try so that the link is closed whatever happens
+                assert drv is not None
                 if self.mode == "limp" and state != "limp":
                     self._guarded(drv.prepare, "stop: torque on")
                 with self._bus:

@@ -57,7 +57,10 @@ PAGE_ROUTES: tuple[tuple[str, str], ...] = (
 class _Handler(BaseHTTPRequestHandler):
     protocol_version = "HTTP/1.1"
     server_version = "inbetween-studio"
-    server: StudioServer
+    # only StudioServer builds this handler (typeshed says BaseServer, a mutable attribute,
+    # so narrowing it in a subclass is an invariant override for the checker)
+    server: StudioServer  # pyright: ignore[reportIncompatibleVariableOverride]
+    raw_requestline: bytes  # set by handle_one_request; typeshed does not declare it
     # the response's head and body leave in one segment when the handler flushes, and no
     # segment waits for an acknowledgement (Nagle against delayed ACKs costs 40 ms a request)
     wbufsize = 1 << 16

@@ -214,6 +214,7 @@ class Session:
         cfg = self.config
         if cfg.arm is not None or clip is None:
             return load_arm(cfg.arm or "desk6", ee=cfg.ee)
+        assert path is not None  # a clip is read from a file: __init__ passes both or neither
         try:
             return load_arm(clip.arm, ee=cfg.ee or clip.ee, relative_to=path.parent)
         except PlannerError as e:
@@ -225,7 +226,7 @@ class Session:
     def source(self) -> str:
         return str(self.file) if self.file is not None else "<new clip>"
 
-    def _accept(self, data: Any) -> tuple[dict, Clip, dict]:
+    def _accept(self, data: Any) -> tuple[dict, Clip, _Planned]:
         """``(data, clip, plan)`` if ``data`` reads as a clip and plans; else StudioError."""
         if not isinstance(data, dict):
             raise StudioError(f"clip: expected an object of the clip file's fields, got "

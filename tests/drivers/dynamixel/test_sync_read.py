@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from inbetween.drivers.dynamixel import Feedback, describe_hardware_error
-from inbetween.drivers.dynamixel._sync_read import result_text
+from inbetween.drivers.dynamixel._replies import result_text
 from inbetween.drivers.virtual._servo import (
     HW_ELECTRICAL_SHOCK,
     HW_ENCODER,
