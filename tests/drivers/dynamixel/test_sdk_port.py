@@ -98,23 +98,28 @@ def test_thousands_of_cycles_on_a_busy_machine_without_a_fault_or_a_retry():
 
 
 def _slow_responder(delay_s: float):  # noqa: ANN202
-    """``(port, packets, table)``: one XM430 at ID 1 whose every reply reaches the host
+    """``(port, packets, table, clock)``: one XM430 at ID 1 whose every reply reaches the host
     ``delay_s`` late (a busy machine, or the far end of a pseudo-terminal descheduled), on a
-    port whose stream deadline was sized for a quick round trip (1 ms beyond the wire)."""
-    bus = VirtualBus([VirtualServo("xm430_w350", 1, baud_index=3)], clock=time.monotonic)
+    port whose stream deadline was sized for a quick round trip (1 ms beyond the wire). The
+    bus and the port share a simulated clock; a read that finds nothing lets 0.1 ms pass."""
+    from virtual_rig import FakeClock
+
+    clock = FakeClock()
+    bus = VirtualBus([VirtualServo("xm430_w350", 1, baud_index=3)], clock=clock)
     bus.inject(Fault("latency", delay_s=delay_s))
-    port = new_port(VirtualSerial(bus), "slow")
+    port = new_port(_SteppedSerial(VirtualSerial(bus), clock, 0.0, idle_s=1e-4), "slow")
+    port.clock = clock
     assert port.setBaudRate(1_000_000)
     port.allowance_ms = 1.0
-    return port, MatchedPacketHandler(), load_control_table("xm430_w350")
+    return port, MatchedPacketHandler(), load_control_table("xm430_w350"), clock
 
 
 def test_setup_reads_and_writes_wait_for_a_late_reply_where_a_streams_read_does_not():
-    port, packets, table = _slow_responder(0.006)   # later than the stream's deadline
+    port, packets, table, clock = _slow_responder(0.006)   # later than the stream's deadline
     data, _, _ = read_bytes(port, packets, 1, table.item("Present Position").address, 4,
                             try_index=None)
     assert data is None   # between a stream's cycles the measured deadline stands
-    time.sleep(0.02)      # the late reply lands and is dropped by the next request
+    clock.t += 0.02       # the late reply lands and is dropped by the next request
     write_item(port, packets, "slow", 1, table, "Profile Velocity", 0)
     assert read_item(port, packets, "slow", 1, table, "Return Delay Time", confirm=True) == 250
     assert port.least_deadline_ms == 0.0   # the patience ends with the exchange
@@ -122,21 +127,21 @@ def test_setup_reads_and_writes_wait_for_a_late_reply_where_a_streams_read_does_
 
 
 def test_a_setup_read_gives_up_after_its_most_patient_try():
-    port, packets, table = _slow_responder(sum(PATIENT_MS[:3]))   # never in time
-    t0 = time.monotonic()
+    port, packets, table, clock = _slow_responder(sum(PATIENT_MS[:3]))   # never in time
+    t0 = clock()
     with pytest.raises(DriverError, match="slow: servo ID 1: read Firmware Version"):
         read_item(port, packets, "slow", 1, table, "Firmware Version")
-    waited_ms = (time.monotonic() - t0) * 1e3
+    waited_ms = (clock() - t0) * 1e3
     assert waited_ms >= sum(PATIENT_MS[:3]) - 1.0   # every try waited its least deadline
 
 
 class _SteppedSerial:
     """A port onto the virtual bus whose every request is written ``step_s`` later on the
     simulated clock than the last (the servo moves between the reads); a read that finds
-    nothing waits 1 ms (a deadline passes)."""
+    nothing lets ``idle_s`` pass (a deadline passes)."""
 
-    def __init__(self, ser, clock, step_s: float) -> None:  # noqa: ANN001
-        self._ser, self._clock, self.step_s = ser, clock, step_s
+    def __init__(self, ser, clock, step_s: float, idle_s: float = 0.001) -> None:  # noqa: ANN001
+        self._ser, self._clock, self.step_s, self.idle_s = ser, clock, step_s, idle_s
 
     def __getattr__(self, name):  # noqa: ANN001, ANN204
         return getattr(self._ser, name)
@@ -148,7 +153,7 @@ class _SteppedSerial:
     def read(self, size: int = 1) -> bytes:
         got = self._ser.read(size)
         if not got:
-            self._clock.t += 0.001
+            self._clock.t += self.idle_s
         return got
 
 
@@ -198,7 +203,7 @@ def test_a_stretched_deadline_takes_a_late_reply_and_says_how_late():
     """A stream's period leaves room (``stretch_ms``): a reply 6 ms late, past the 1 ms
     allowance, is taken and the port says how far past its deadline it came; one later than
     the stretch still times out."""
-    port, packets, table = _slow_responder(0.006)
+    port, packets, table, _ = _slow_responder(0.006)
     address = table.item("Present Position").address
     port.stretch_ms = 10.0
     data, _, _ = read_bytes(port, packets, 1, address, 4, try_index=None)
