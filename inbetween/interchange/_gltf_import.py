@@ -36,6 +36,8 @@ __all__ = ["import_gltf"]
 _MODES = {"STEP": "step", "LINEAR": "linear", "CUBICSPLINE": "hermite"}
 #: Times or slopes beyond these are not an animation but a broken file.
 _ABSURD_TIME_S, _ABSURD_SLOPE = 1e6, 1e5
+#: The highest frame rate taken from a file's clip settings (Hz); beyond it, 100 Hz.
+_MAX_FPS = 10000.0
 #: The extras key under which ``inbetween export`` records the clip's own settings.
 CLIP_EXTRA = "inbetween_clip"
 
@@ -54,8 +56,8 @@ class _Channel:
 class _Importer:
     def __init__(self, path: Path, arm: Arm, node_map: NodeMap) -> None:
         self.path, self.arm, self.map = path, arm, node_map
-        self.doc = load_gltf(path)
-        self.reader = AccessorReader(self.doc, path)
+        self.doc, blob = load_gltf(path)
+        self.reader = AccessorReader(self.doc, path, blob)
         self.notes: list[str] = []
 
     def fail(self, message: str) -> PlannerError:
@@ -270,14 +272,17 @@ class _Importer:
                               f"joints hold the home pose: {', '.join(still)}")
         settings = (anim.extras or {}).get(CLIP_EXTRA, {}) if isinstance(anim.extras, dict) \
             else {}
-        fps = settings.get("fps", 100.0)
-        loop = settings.get("loop", False) is True
-        duration = settings.get("duration_s")
+        fps = settings.get("fps", 100.0) if isinstance(settings, dict) else 100.0
+        loop = isinstance(settings, dict) and settings.get("loop", False) is True
+        duration = settings.get("duration_s") if isinstance(settings, dict) else None
         last = max(t.keys[-1].time_s for t in tracks)
-        if not (isinstance(duration, (int, float)) and duration >= last):
+        # Settings another tool may have edited are taken only when sane (a rate of 1e300
+        # frames per second would make a plan of the clip exhaust memory).
+        if not (isinstance(duration, (int, float)) and last <= duration <= _ABSURD_TIME_S):
             duration = None
-        clip = Clip(arm=arm_ref, fps=float(fps) if isinstance(fps, (int, float)) and fps > 0
-                    else 100.0, tracks=tuple(tracks), loop=loop,
+        if not (isinstance(fps, (int, float)) and 0 < fps <= _MAX_FPS):
+            fps = 100.0
+        clip = Clip(arm=arm_ref, fps=float(fps), tracks=tuple(tracks), loop=loop,
                     duration_s=None if duration is None else float(duration),
                     source=str(self.path), name=anim.name or self.path.stem)
         clip.check_arm(self.arm)
