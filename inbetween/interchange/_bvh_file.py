@@ -35,7 +35,11 @@ import numpy as np
 from inbetween.planner import PlannerError
 from inbetween.planner.arrays import frozen_array
 
-__all__ = ["CHANNELS", "BvhJoint", "BvhTake", "read_bvh", "rotation_about"]
+from ._files import read_limited
+
+__all__ = ["CHANNELS", "MAX_BVH_FILE_BYTES", "MAX_BVH_HIERARCHY_CHARS",
+           "MAX_BVH_JOINTS", "MAX_BVH_VALUES", "BvhJoint",
+           "BvhTake", "read_bvh", "rotation_about"]
 
 #: The channel names of the format, in their canonical spelling (files vary in case).
 CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
@@ -45,6 +49,15 @@ _CANONICAL = {c.lower(): c for c in CHANNELS}
 #: may exceed a turn (exporters unwrap), not by a hundred turns.
 ABSURD_DEG = 36000.0
 ABSURD_UNITS = 1e7
+#: The largest BVH file read (bytes): a 5-minute take of 60 joints at 120 Hz is about 60 MB.
+MAX_BVH_FILE_BYTES = 128 * 2**20
+#: The most joints in a hierarchy (a full body with fingers and a face is a few hundred).
+MAX_BVH_JOINTS = 10_000
+#: The longest HIERARCHY section (characters; its words are held with their lines while it
+#: is read): 10 000 joints of 200 characters each are 2 M.
+MAX_BVH_HIERARCHY_CHARS = 8 * 2**20
+#: The most values (frames × channels) in a take: 128 MB as float64.
+MAX_BVH_VALUES = 2**24
 
 
 @dataclass(frozen=True)
@@ -132,25 +145,43 @@ class BvhTake:
             out.append(self.joints[out[-1]].parent)
         return out
 
-    def world_from_joint(self) -> np.ndarray:
-        """Every joint's frame at every frame: ``(n_frames, n_joints, 4, 4)``, file units.
+    def local_from_parent(self, joint: int) -> np.ndarray:
+        """``parent_from_joint`` of one joint at every frame, ``(n_frames, 4, 4)``, file units:
+        ``Trans(offset, position channels replacing coordinates) · R``, ``R`` the product of
+        its rotation channels in the CHANNELS order."""
+        j = self.joints[joint]
+        local = np.broadcast_to(np.eye(4), (self.n_frames, 4, 4)).copy()
+        local[:, :3, 3] = j.offset
+        for k, channel in enumerate(j.channels):
+            column = self.values[:, j.first_column + k]
+            axis = "XYZ".index(channel[0])
+            if channel.endswith("position"):
+                local[:, axis, 3] = column
+            else:
+                local[:, :3, :3] = local[:, :3, :3] @ rotation_about(axis, np.radians(column))
+        return local
 
-        ``parent_from_joint = Trans(offset, position channels replacing coordinates) · R``
-        with ``R`` the product of the rotation channels in the CHANNELS order.
-        """
-        n = self.n_frames
-        out = np.empty((n, len(self.joints), 4, 4))
+    def world_from_joint(self) -> np.ndarray:
+        """Every joint's frame at every frame: ``(n_frames, n_joints, 4, 4)``, file units
+        (``n_frames × n_joints × 128`` bytes: for a few joints of a long take,
+        :meth:`world_from_joints`)."""
+        out = np.empty((self.n_frames, len(self.joints), 4, 4))
         for i, j in enumerate(self.joints):
-            local = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-            local[:, :3, 3] = j.offset
-            for k, channel in enumerate(j.channels):
-                column = self.values[:, j.first_column + k]
-                axis = "XYZ".index(channel[0])
-                if channel.endswith("position"):
-                    local[:, axis, 3] = column
-                else:
-                    local[:, :3, :3] = local[:, :3, :3] @ rotation_about(axis, np.radians(column))
+            local = self.local_from_parent(i)
             out[:, i] = local if j.parent < 0 else out[:, j.parent] @ local
+        return out
+
+    def world_from_joints(self, joints: list[int]) -> np.ndarray:
+        """The frames of the ``joints`` named (indices) at every frame: ``(n_frames,
+        len(joints), 4, 4)``, file units; each the product down its own chain from the root,
+        so the memory is that of the joints asked for, not of the whole skeleton."""
+        out = np.empty((self.n_frames, len(joints), 4, 4))
+        for k, joint in enumerate(joints):
+            world = None
+            for i in reversed(self.ancestors(joint)):
+                local = self.local_from_parent(i)
+                world = local if world is None else world @ local
+            out[:, k] = world
         return out
 
 
@@ -213,37 +244,62 @@ def _offset(tok: _Tokens, what: str) -> tuple[float, float, float]:
             tok.number(f"{what} OFFSET z"))
 
 
-def _joint(tok: _Tokens, name: str, parent: int, joints: list[BvhJoint], column: int) -> int:
-    """Read one joint's block (after its name) and its children's; returns the next column."""
-    tok.expect("{")
-    offset = _offset(tok, f"joint {name}")
-    channels: tuple[str, ...] = ()
-    if tok.at < len(tok.words) and tok.words[tok.at][0] == "CHANNELS":
-        tok.next("CHANNELS")
-        line = tok.line()
-        count = tok.number(f"joint {name} CHANNELS count")
-        if not (count.is_integer() and 0 <= count <= 6):
-            raise tok.fail(f"joint {name}: CHANNELS count {count:g} must be 0 to 6", line)
-        names = [tok.next(f"joint {name} channel") for _ in range(int(count))]
-        canonical = [_CANONICAL.get(c.lower()) for c in names]
-        for c, known in zip(names, canonical, strict=True):
-            if known is None:
-                raise tok.fail(f"joint {name}: {c!r} is not a BVH channel (one of "
-                               f"{', '.join(CHANNELS)})", line)
-        if len(set(canonical)) != len(canonical):
-            raise tok.fail(f"joint {name}: a channel is named twice in {' '.join(names)}", line)
-        channels = tuple(c for c in canonical if c is not None)
-    if any(j.name == name for j in joints):
-        raise tok.fail(f"two joints are named {name!r}")
-    me = len(joints)
-    joints.append(BvhJoint(name, parent, offset, channels, column))
-    column += len(channels)
+def _channels(tok: _Tokens, name: str) -> tuple[str, ...]:
+    """A joint's CHANNELS line (after the word), canonical spelling, each checked."""
+    line = tok.line()
+    word = tok.next(f"joint {name} CHANNELS count")
+    if not word.isdigit() or int(word) > 6:
+        raise tok.fail(f"joint {name}: CHANNELS count {word[:20]!r} must be 0 to 6", line)
+    names = [tok.next(f"joint {name} channel") for _ in range(int(word))]
+    canonical = [_CANONICAL.get(c.lower()) for c in names]
+    for c, known in zip(names, canonical, strict=True):
+        if known is None:
+            raise tok.fail(f"joint {name}: {c[:40]!r} is not a BVH channel (one of "
+                           f"{', '.join(CHANNELS)})", line)
+    if len(set(canonical)) != len(canonical):
+        raise tok.fail(f"joint {name}: a channel is named twice in {' '.join(names)}", line)
+    return tuple(c for c in canonical if c is not None)
+
+
+def _hierarchy(tok: _Tokens) -> tuple[list[BvhJoint], int]:
+    """The joints from the root's name to its closing ``}`` and the channel count.
+
+    A loop over a stack of open joints rather than a recursion per level: a file's depth
+    (2 000 nested joints, say) cannot exhaust Python's stack.
+    """
+    joints: list[BvhJoint] = []
+    names: set[str] = set()
+    open_joints: list[int] = []  # the joints whose block is being read, innermost last
+    column = 0
+    pending: tuple[str, int] | None = (tok.next("the root's name"), -1)
     while True:
+        if pending is not None:  # a joint's name was read: its block opens
+            name, parent = pending
+            pending = None
+            if len(joints) >= MAX_BVH_JOINTS:
+                raise tok.fail(f"joint {name}: more than the limit of {MAX_BVH_JOINTS} joints")
+            tok.expect("{")
+            offset = _offset(tok, f"joint {name}")
+            channels: tuple[str, ...] = ()
+            if tok.at < len(tok.words) and tok.words[tok.at][0] == "CHANNELS":
+                tok.next("CHANNELS")
+                channels = _channels(tok, name)
+            if name in names:
+                raise tok.fail(f"two joints are named {name!r}")
+            names.add(name)
+            open_joints.append(len(joints))
+            joints.append(BvhJoint(name, parent, offset, channels, column))
+            column += len(channels)
+            continue
+        if not open_joints:
+            return joints, column
+        me = open_joints[-1]
+        name = joints[me].name
         word = tok.next(f"a JOINT, an End Site or the '}}' closing joint {name}")
         if word == "}":
-            return column
-        if word == "JOINT":
-            column = _joint(tok, tok.next("a joint name"), me, joints, column)
+            open_joints.pop()
+        elif word == "JOINT":
+            pending = (tok.next("a joint name"), me)
         elif word == "End":
             tok.expect("Site")
             tok.expect("{")
@@ -252,14 +308,31 @@ def _joint(tok: _Tokens, name: str, parent: int, joints: list[BvhJoint], column:
             j = joints[me]
             joints[me] = BvhJoint(j.name, j.parent, j.offset, j.channels, j.first_column, site)
         else:
-            raise tok.fail(f"joint {name}: expected JOINT, End Site or '}}', found {word!r}")
+            raise tok.fail(f"joint {name}: expected JOINT, End Site or '}}', found "
+                           f"{word[:40]!r}")
 
 
-def _header_value(source: str, lines: list[str], at: int, label: str) -> str:
+def _header_value(source: str, lines: list[str], at: int, label: str) -> tuple[str, int]:
+    """``(the value after label, its line index)`` at the first non-blank line from ``at``
+    (exporters leave blank lines between MOTION, Frames: and Frame Time:)."""
+    while at < len(lines) and not lines[at].strip():
+        at += 1
     if at >= len(lines) or not lines[at].strip().startswith(label):
-        found = lines[at].strip() if at < len(lines) else "the end of the file"
+        found = lines[at].strip()[:40] if at < len(lines) else "the end of the file"
         raise PlannerError(f"{source} line {at + 1}: expected '{label} …', found {found!r}")
-    return lines[at].strip()[len(label):].strip()
+    return lines[at].strip()[len(label):].strip(), at
+
+
+def _text(source: str, data: bytes) -> str:
+    """A BVH file's text: UTF-8 (a byte-order mark dropped), or Latin-1 when it is not UTF-8
+    (older exporters write names such as ``Épaule`` in Latin-1; a name is kept as read)."""
+    if b"\0" in data:
+        raise PlannerError(f"{source}: not a BVH file (it is not text)")
+    data = data[3:] if data[:3] == b"\xef\xbb\xbf" else data
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
 
 
 def read_bvh(path: str | Path) -> BvhTake:
@@ -280,14 +353,7 @@ def read_bvh(path: str | Path) -> BvhTake:
     """
     path = Path(path)
     source = str(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise PlannerError(f"{source}: no such file") from None
-    except UnicodeDecodeError:
-        raise PlannerError(f"{source}: not a BVH file (it is not text)") from None
-    except OSError as e:
-        raise PlannerError(f"{source}: cannot read: {e.strerror}") from None
+    text = _text(source, read_limited(path, MAX_BVH_FILE_BYTES, source))
     lines = text.splitlines()
     first = text.split(maxsplit=1)[:1]
     if first != ["HIERARCHY"]:
@@ -297,46 +363,57 @@ def read_bvh(path: str | Path) -> BvhTake:
     motion_at = next((i for i, line in enumerate(lines) if line.strip() == "MOTION"), None)
     if motion_at is None:
         raise PlannerError(f"{source}: no MOTION section after the HIERARCHY")
+    size = sum(len(line) for line in lines[:motion_at])
+    if size > MAX_BVH_HIERARCHY_CHARS:
+        raise PlannerError(f"{source}: a HIERARCHY of {size} characters, more than the limit of "
+                           f"{MAX_BVH_HIERARCHY_CHARS}")
     tok = _Tokens(source, lines[:motion_at])
     tok.expect("HIERARCHY")
     tok.expect("ROOT")
-    joints: list[BvhJoint] = []
-    n_channels = _joint(tok, tok.next("the root's name"), -1, joints, 0)
+    joints, n_channels = _hierarchy(tok)
     if tok.at < len(tok.words):
         word, line = tok.words[tok.at]
-        raise tok.fail(f"after the root joint's '}}' expected MOTION, found {word!r}"
+        raise tok.fail(f"after the root joint's '}}' expected MOTION, found {word[:40]!r}"
                        + (" (only one ROOT is read)" if word == "ROOT" else ""), line)
-    frames_text = _header_value(source, lines, motion_at + 1, "Frames:")
-    time_text = _header_value(source, lines, motion_at + 2, "Frame Time:")
-    try:
-        n_frames, frame_time = int(frames_text), float(time_text)
-    except ValueError:
-        raise PlannerError(f"{source} line {motion_at + 2}: 'Frames: {frames_text}' and "
-                           f"'Frame Time: {time_text}' must be a count and seconds") from None
+    frames_text, frames_at = _header_value(source, lines, motion_at + 1, "Frames:")
+    time_text, time_at = _header_value(source, lines, frames_at + 1, "Frame Time:")
+    if not frames_text.isdigit():
+        raise PlannerError(f"{source} line {frames_at + 1}: Frames: {frames_text[:40]!r} is not "
+                           "a count of frames")
+    n_frames = int(frames_text)
     if n_frames < 1:
-        raise PlannerError(f"{source} line {motion_at + 2}: Frames: {n_frames}: no motion")
+        raise PlannerError(f"{source} line {frames_at + 1}: Frames: {n_frames}: no motion")
+    if n_frames * max(n_channels, 1) > MAX_BVH_VALUES:
+        raise PlannerError(f"{source} line {frames_at + 1}: Frames: {n_frames} × {n_channels} "
+                           f"channels is more than the limit of {MAX_BVH_VALUES} values")
+    try:
+        frame_time = float(time_text)
+    except ValueError:
+        frame_time = math.nan
     if not (math.isfinite(frame_time) and 0 < frame_time <= 10.0):
-        raise PlannerError(f"{source} line {motion_at + 3}: Frame Time: {time_text} s must be "
-                           "a positive number of seconds (at most 10)")
-    values = _motion(source, joints, lines, motion_at + 3, n_frames, frame_time, n_channels)
+        raise PlannerError(f"{source} line {time_at + 1}: Frame Time: {time_text[:40]} s must "
+                           "be a positive number of seconds (at most 10)")
+    values = _motion(source, joints, lines, time_at + 1, n_frames, frame_time, n_channels)
     return BvhTake(source, tuple(joints), frame_time, values)
 
 
 def _motion(source: str, joints: list[BvhJoint], lines: list[str], start: int, n_frames: int,
             frame_time: float, n_channels: int) -> np.ndarray:
-    """The frame lines ``(n_frames, n_channels)``, each checked (one line per problem)."""
-    rows = [(i + 1, line.split()) for i, line in enumerate(lines[start:], start) if line.strip()]
-    if len(rows) < n_frames:
-        t = len(rows) * frame_time
-        raise PlannerError(f"{source}: Frames: says {n_frames} frames, the file holds "
-                           f"{len(rows)}: frame {len(rows)} (t={t:.3f} s) and after are missing")
-    if len(rows) > n_frames:
-        raise PlannerError(f"{source} line {rows[n_frames][0]}: {len(rows)} frame lines, but "
-                           f"Frames: says {n_frames}")
+    """The frame lines ``(n_frames, n_channels)``, each checked (one line per problem);
+    read a line at a time into the array (the words of a whole take are never held)."""
     owner = [(j, c) for j in joints for c in j.channels]
     values = np.empty((n_frames, n_channels))
-    for f, (line, words) in enumerate(rows):
-        where = f"{source} line {line} (frame {f}, t={f * frame_time:.3f} s)"
+    line_of = np.empty(n_frames, dtype=np.int64)  # each frame's line (index), for messages
+    f = 0
+    for i in range(start, len(lines)):
+        words = lines[i].split()
+        if not words:
+            continue
+        if f == n_frames:
+            extra = n_frames + sum(1 for line in lines[i:] if line.strip())
+            raise PlannerError(f"{source} line {i + 1}: {extra} frame lines, but Frames: says "
+                               f"{n_frames}")
+        where = f"{source} line {i + 1} (frame {f}, t={f * frame_time:.3f} s)"
         if len(words) != n_channels:
             raise PlannerError(f"{where}: {len(words)} values, the skeleton has {n_channels} "
                                "channels")
@@ -345,8 +422,13 @@ def _motion(source: str, joints: list[BvhJoint], lines: list[str], start: int, n
         except ValueError:
             k = next(k for k, w in enumerate(words) if not _is_number(w))
             j, c = owner[k]
-            raise PlannerError(f"{where}: joint {j.name} {c}: {words[k]!r} is not a number") \
-                from None
+            raise PlannerError(f"{where}: joint {j.name} {c}: {words[k][:40]!r} is not a "
+                               "number") from None
+        line_of[f] = i
+        f += 1
+    if f < n_frames:
+        raise PlannerError(f"{source}: Frames: says {n_frames} frames, the file holds "
+                           f"{f}: frame {f} (t={f * frame_time:.3f} s) and after are missing")
     bad = ~np.isfinite(values)
     limit = np.array([ABSURD_DEG if c.endswith("rotation") else ABSURD_UNITS for _, c in owner])
     bad |= np.abs(values) > limit
@@ -354,8 +436,9 @@ def _motion(source: str, joints: list[BvhJoint], lines: list[str], start: int, n
         f, k = (int(x) for x in np.argwhere(bad)[0])
         j, c = owner[k]
         unit = "deg" if c.endswith("rotation") else "units"
-        raise PlannerError(f"{source} line {rows[f][0]} (frame {f}, t={f * frame_time:.3f} s): "
-                           f"joint {j.name} {c}: {rows[f][1][k]} {unit} is "
+        word = lines[line_of[f]].split()[k]
+        raise PlannerError(f"{source} line {line_of[f] + 1} (frame {f}, t={f * frame_time:.3f} "
+                           f"s): joint {j.name} {c}: {word[:40]} {unit} is "
                            + ("not a finite number" if not np.isfinite(values[f, k]) else
                               f"absurd (beyond ±{limit[k]:g} {unit})"))
     return values

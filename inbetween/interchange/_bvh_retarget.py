@@ -174,11 +174,15 @@ def effector_targets(take: BvhTake, bvh_map: BvhMap, eff: EffectorChain,
                            "follow the hand's whole orientation; set task = \"position+pitch\""
                            ", \"position+axis\" or \"position\"")
     notes = []
-    frames = take.world_from_joint()
-    body_rot = frames[:, body, :3, :3] if body >= 0 else np.broadcast_to(
+    # Only the joints used, each down its own chain: a skeleton of thousands of joints
+    # costs the memory of these four.
+    used = [s, w] + ([body] if body >= 0 else []) + ([hand] if hand is not None else [])
+    world = take.world_from_joints(used)
+    frames = {joint: world[:, k] for k, joint in enumerate(used)}
+    body_rot = frames[body][:, :3, :3] if body >= 0 else np.broadcast_to(
         np.eye(3), (take.n_frames, 3, 3))
     # the wrist from the shoulder, in body coordinates: R_bodyᵀ (p_wrist − p_shoulder)
-    rel = np.einsum("nji,nj->ni", body_rot, frames[:, w, :3, 3] - frames[:, s, :3, 3])
+    rel = np.einsum("nji,nj->ni", body_rot, frames[w][:, :3, 3] - frames[s][:, :3, 3])
     arm_from_body = axes_matrix(eff.axes, where)
     origin, reach_m = _arm_reach(arm, chain.joint_names.index(eff.arm_shoulder))
     bones = sum(take.rest_length(i) for i in up[:up.index(s)]) * bvh_map.units_m
@@ -198,7 +202,7 @@ def effector_targets(take: BvhTake, bvh_map: BvhMap, eff: EffectorChain,
     tool0 = (chain.fk(arm.home[cols])[:3, :3] if eff.tool_rpy_deg is None
              else matrix_from_rpy(np.radians(eff.tool_rpy_deg)))
     if hand is not None:
-        turn = np.einsum("nji,njk->nik", body_rot, frames[:, hand, :3, :3])  # R_bodyᵀ R_hand
+        turn = np.einsum("nji,njk->nik", body_rot, frames[hand][:, :3, :3])  # R_bodyᵀ R_hand
         since = turn @ turn[0].T  # the hand's turn since frame 0, body coordinates
         out[:, :3, :3] = arm_from_body @ since @ arm_from_body.T @ tool0
         if task == "position":

@@ -17,6 +17,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pygltflib
 
 from inbetween.planner import PlannerError
@@ -58,8 +59,6 @@ _INTERPOLATIONS = ("STEP", "LINEAR", "CUBICSPLINE")
 
 def element_bytes(component_type: int, kind: str) -> int:
     """Bytes of one element of an accessor (components × component size)."""
-    import numpy as np
-
     return np.dtype(COMPONENT_DTYPES[component_type]).itemsize * COMPONENTS[kind]
 
 
