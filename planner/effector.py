@@ -39,9 +39,11 @@ from inbetween.planner.rotations import (
     squad_controls,
 )
 
-__all__ = ["EffectorPath", "effector_channels", "effector_path", "key_solutions"]
+__all__ = ["PATH_RATE_HZ", "EffectorPath", "effector_channels", "effector_path", "key_solutions"]
 
-_PATH_RATE_HZ = 200.0
+#: the rate an effector path (``solve = "path"``) is solved at, at least: the larger of this
+#: and twice the clip's frame rate, Hz
+PATH_RATE_HZ = 200.0
 
 
 class EffectorPath:
@@ -239,7 +241,7 @@ def effector_channels(clip: Clip, arm: Arm):
         return columns, joints.sample, path.times_s
 
     t0, t1 = float(path.times_s[0]), float(path.times_s[-1])
-    rate = max(_PATH_RATE_HZ, 2.0 * clip.fps)
+    rate = max(PATH_RATE_HZ, 2.0 * clip.fps)
     n = max(2, int(math.ceil((t1 - t0) * rate)) + 1)
     times = np.linspace(t0, t1, n)
     result = solve_path(arm.chain, path.world_from_ee(times), q[0], lower=lower, upper=upper,

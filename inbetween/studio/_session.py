@@ -22,7 +22,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import tempfile
 import threading
 import tomllib
@@ -46,21 +45,57 @@ from inbetween.planner.clipfile import (
     read_text,
     retimed_clip_data,
 )
+from inbetween.planner.effector import PATH_RATE_HZ
 from inbetween.planner.keycurves import key_marks
 from inbetween.planner.trajectory import Trajectory
 
 from . import _clipdoc
 from ._audio import AUDIO_TYPES, wav_peaks
 from ._errors import StudioError
+from ._files import audio_file, read_regular, save_target, write_atomic
 from ._json import MAX_SAMPLES, decimate, deg_list, dumps, rounded
 
-__all__ = ["MAX_SAMPLES", "Session", "StudioConfig", "StudioError", "dumps"]
+__all__ = ["MAX_CHECK_SAMPLES", "MAX_PATH_SAMPLES", "MAX_PLAN_VALUES", "MAX_SAMPLES", "Session",
+           "StudioConfig", "StudioError", "check_budget", "dumps"]
 
 _UNDO_DEPTH = 500
 _NEW_CLIP_S = 2.0  # the length of a new clip keyed at home
 #: what the reader says of a clip's shape (400) rather than of its values (409)
 _SHAPE_WORDS = (": expected ", "unknown field", "missing field", "a compact key is",
                 "needs a non-empty list")
+#: the most values a plan may hold, frames × joints (an hour at 100 fps on a 6-joint arm is
+#: 2.2 million): a clip beyond it is refused before anything is sampled
+MAX_PLAN_VALUES = 5_000_000
+#: the most times the limit check scans: 1 ms apart up to 10 minutes, spread evenly beyond
+#: (each peak is then refined on a finer local grid, as always)
+MAX_CHECK_SAMPLES = 600_001
+#: the most poses an effector path (``solve = "path"``) is solved at by IK (10 minutes at
+#: its 200 Hz): a path beyond it is refused before it is solved
+MAX_PATH_SAMPLES = 120_000
+_CHECK_DT_S = 1e-3
+
+
+def check_budget(clip: Clip, n_joints: int) -> None:
+    """A 409 StudioError (one line: the clip's length, frame rate and the limit) when
+    planning ``clip`` on an arm of ``n_joints`` joints would pass :data:`MAX_PLAN_VALUES`
+    or :data:`MAX_PATH_SAMPLES`; nothing is allocated to find out."""
+    length, fps = float(clip.length_s), float(clip.fps)
+    frames = math.floor(length * fps + 1e-9) + 2 if math.isfinite(length * fps) else math.inf
+    if frames * n_joints > MAX_PLAN_VALUES:
+        longest = MAX_PLAN_VALUES / n_joints / fps
+        raise StudioError(f"the clip is {length:.6g} s at {fps:g} fps on {n_joints} joints: "
+                          f"{frames * n_joints:.4g} planned values, over the studio's limit of "
+                          f"{MAX_PLAN_VALUES:,} (about {longest:.6g} s at this frame rate); "
+                          "shorten it or lower fps", 409)
+    eff = clip.effector
+    if eff is not None and eff.solve == "path":
+        span = float(eff.keys[-1].time_s - eff.keys[0].time_s)
+        rate = max(PATH_RATE_HZ, 2.0 * fps)
+        if span * rate > MAX_PATH_SAMPLES:
+            raise StudioError(f"the effector path is {span:.6g} s long: {span * rate:.4g} IK "
+                              f"poses at {rate:g} Hz, over the studio's limit of "
+                              f"{MAX_PATH_SAMPLES:,} (about {MAX_PATH_SAMPLES / rate:.6g} s); "
+                              "shorten it or solve at the keys (solve = \"keys\")", 409)
 
 
 @dataclass(frozen=True)
@@ -238,6 +273,7 @@ class Session:
         except PlannerError as e:
             shape = any(w in str(e) for w in _SHAPE_WORDS)
             raise StudioError(str(e), 400 if shape else 409) from None
+        check_budget(clip, self.arm.n_joints)
         try:
             planned = self._compute_plan(clip)
         except PlannerError as e:
@@ -250,8 +286,9 @@ class Session:
         arm = self.arm
         motion = clip_motion(clip, arm)   # built once: plan() samples it, check_limits scans it
         traj = plan(clip, arm, motion=motion)
-        report = check_limits(motion.sample, arm, t_start_s=0.0,
-                              t_end_s=max(motion.duration_s, 1e-3))
+        t_end = max(motion.duration_s, 1e-3)
+        report = check_limits(motion.sample, arm, t_start_s=0.0, t_end_s=t_end,
+                              grid_dt_s=max(_CHECK_DT_S, t_end / (MAX_CHECK_SAMPLES - 1)))
         idx = decimate(traj.t.shape[0])
         t, q = traj.t[idx], traj.q[idx]
         chain = arm.chain
@@ -382,25 +419,11 @@ class Session:
 
     # -- files -----------------------------------------------------------------------------
 
-    def _target(self, path: Any) -> Path:
-        if path is None:
-            if self.file is None:
-                raise StudioError("the clip has no file yet: save it with a path "
-                                  "(…/name.toml)")
-            return self.file
-        if not isinstance(path, str) or not path.strip():
-            raise StudioError(f"save: path must be a non-empty string, got {path!r}")
-        target = Path(path).expanduser()
-        if target.suffix != ".toml":
-            raise StudioError(f"save: {path}: a clip file's name must end in .toml")
-        if not target.is_absolute():
-            base = self.file.parent if self.file is not None else Path.cwd()
-            target = base / target
-        if not target.parent.is_dir():
-            raise StudioError(f"save: {target.parent}: no such folder")
-        if target.is_dir():
-            raise StudioError(f"save: {target}: is a folder")
-        return target
+    @property
+    def folder(self) -> Path:
+        """The clip's folder (a new clip's: the server's working folder): where a save writes
+        without a question and the only place audio is served from."""
+        return self.file.parent if self.file is not None else Path.cwd()
 
     def _moved_paths(self, data: dict, target: Path) -> dict:
         """``data`` with its relative paths (``audio``, an MJCF ``arm``) rewritten relative to
@@ -415,19 +438,30 @@ class Session:
                 continue
             if field == "arm" and value in builtin_arms():
                 continue
-            if (old / value).exists():
-                out[field] = os.path.relpath((old / value).resolve(), target.parent.resolve())
+            try:
+                if (old / value).exists():
+                    out[field] = os.path.relpath((old / value).resolve(),
+                                                 target.parent.resolve())
+            except (OSError, ValueError):   # a name no file can have: left as it is
+                pass
         return out
 
-    def save(self, path: Any = None) -> Path:
+    def save(self, path: Any = None, *, confirm_outside: bool = False,
+             overwrite: bool = False) -> Path:
         """Write the clip to its file, or to ``path`` (Save As; must end in ``.toml``),
         keeping the file's comments and layout wherever the clip did not change.
+
+        Where it may write is :func:`._files.save_target`'s rule: inside the clip's folder
+        (:attr:`folder`), elsewhere only at an absolute path with ``confirm_outside``; a file
+        that exists (but the clip's own) only with ``overwrite`` and only if it is a clip;
+        never through a link. The text is written atomically (:func:`._files.write_atomic`).
 
         Returns:
             the file written; it becomes the session's file.
         """
         with self.lock:
-            target = self._target(path)
+            target = save_target(path, own=self.file, base=self.folder,
+                                 confirm_outside=confirm_outside, overwrite=overwrite)
             data = self._moved_paths(self.data, target)
             if data is not self.data:
                 self.edit(data, None)  # the moved paths are an edit of their own (undoable)
@@ -442,15 +476,7 @@ class Session:
                 clip_from_data(_clipdoc.canonical(tomllib.loads(text)), str(target))
             except (PlannerError, tomllib.TOMLDecodeError) as e:  # never write what we cannot read
                 raise StudioError(f"save: the merged file does not read back: {e}", 409) from None
-            tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-            try:
-                tmp.write_text(text, encoding="utf-8")
-                if target.exists():
-                    shutil.copymode(target, tmp)   # the file keeps its permissions
-                os.replace(tmp, target)
-            except OSError as e:
-                tmp.unlink(missing_ok=True)
-                raise StudioError(f"save: {target}: {e.strerror or e}", 409) from None
+            write_atomic(target, text)
             self.file, self.document = target, _clipdoc.parse(text)
             self._stat = _stat(target)
             self.saved = self.data
@@ -513,6 +539,11 @@ class Session:
             raise StudioError(f"retime: mode must be 'local', 'uniform' or 'fit', got {mode!r}")
         with self.lock:
             clip, data, version = self.clip, self.data, self.version
+        longest = (MAX_CHECK_SAMPLES - 1) * _CHECK_DT_S
+        if clip.length_s > longest:
+            raise StudioError(f"retime: the clip is {clip.length_s:.6g} s; the studio retimes "
+                              f"clips of up to {longest:g} s (its check is 1 ms apart); use "
+                              "inbetween plan --retime", 409)
         try:
             if mode == "fit":
                 fit = retime_to_servos(clip, self.arm)
@@ -564,21 +595,17 @@ class Session:
     # -- audio -----------------------------------------------------------------------------
 
     def audio_path(self) -> Path:
-        """The clip's sound file (relative to the clip file's folder); 404 when it names
-        none or the file is missing, 415 for a type the studio does not serve."""
+        """The clip's sound file (relative to the clip file's folder), links resolved: 404
+        when it names none or the file is missing or not a regular file, 415 for a type the
+        studio does not serve, 403 outside the clip's folder (:func:`._files.audio_file`)."""
         with self.lock:
-            name = self.data.get("audio")
-            base = self.file.parent if self.file is not None else Path.cwd()
-        if not name:
-            raise StudioError("the clip names no audio file (audio = \"file.wav\")", 404)
-        path = Path(name).expanduser()
-        path = path if path.is_absolute() else base / path
-        if path.suffix.lower() not in AUDIO_TYPES:
-            raise StudioError(f"audio {name}: not a sound file the studio serves (one of "
-                              f"{', '.join(sorted(AUDIO_TYPES))})", 415)
-        if not path.is_file():
-            raise StudioError(f"audio {name}: no such file ({path})", 404)
-        return path
+            name, base = self.data.get("audio"), self.folder
+        return audio_file(name, base)
+
+    def audio_bytes(self) -> tuple[bytes, str]:
+        """The clip's sound file's bytes and media type (opened without following a link)."""
+        path = self.audio_path()
+        return read_regular(path), AUDIO_TYPES[path.suffix.lower()]
 
     def audio_peaks(self, bins: int) -> dict[str, Any]:
         """Min/max peaks of the clip's WAV in ``bins`` equal spans of time

@@ -206,7 +206,10 @@ def test_a_new_clip_is_keyed_at_home_and_saved_anew(tmp_path):
     np.testing.assert_allclose(s.state()["plan"]["q_deg"][-1], np.degrees(arm.home), atol=1e-3)
     with pytest.raises(StudioError, match="no file yet"):
         s.save()
-    target = s.save(str(tmp_path / "new.toml"))
+    with pytest.raises(StudioError, match="outside the clip's folder") as e:  # not the cwd
+        s.save(str(tmp_path / "new.toml"))
+    assert e.value.confirm == "confirm_outside" and not (tmp_path / "new.toml").exists()
+    target = s.save(str(tmp_path / "new.toml"), confirm_outside=True)
     assert load_clip(target).arm == "omx4" and "[tracks.base_yaw]" in target.read_text()
 
 
