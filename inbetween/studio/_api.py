@@ -21,11 +21,12 @@ import numpy as np
 from inbetween.drivers import DriverError
 from inbetween.planner import PlannerError
 
+from ._json import loads_request
 from ._live import ArmLink
-from ._session import AUDIO_TYPES, Session, StudioError, dumps
+from ._session import Session, StudioError, dumps
 
 __all__ = ["NUMBER", "ROUTES", "Response", "Route", "Studio", "arm_link", "check_fields",
-           "handle", "live_pose", "start_play"]
+           "handle", "live_pose", "start_play", "studio_error"]
 
 _MAX_BINS = 100_000
 _MAX_SPEED = 4.0
@@ -70,26 +71,22 @@ def _json(obj: Any, status: int = 200) -> Response:
     return Response(status, dumps(obj))
 
 
-def error(message: str, status: int) -> Response:
-    """``{"error": message}`` with ``status``; the message cut to its first line."""
+def error(message: str, status: int, **extra: str) -> Response:
+    """``{"error": message, **extra}`` with ``status``; the message as one line."""
     line = " ".join(str(message).split()) or "error"
-    return _json({"error": line}, status)
+    return _json({"error": line, **extra}, status)
 
 
-def _no_constant(name: str) -> float:
-    raise StudioError(f"request body: {name} is not a number JSON allows")
+def studio_error(e: StudioError) -> Response:
+    """A StudioError's answer: its line, with ``confirm`` and ``path`` when it has them."""
+    extra = {k: v for k, v in (("confirm", e.confirm), ("path", e.path)) if v is not None}
+    return error(str(e), e.status, **extra)
 
 
 def _body(raw: bytes, allowed: dict[str, tuple[type, ...]], required: tuple[str, ...] = ()
           ) -> dict[str, Any]:
     """The request's JSON object, checked: only ``allowed`` fields, each of its types."""
-    if not raw.strip():
-        obj: Any = {}
-    else:
-        try:
-            obj = json.loads(raw.decode("utf-8"), parse_constant=_no_constant)
-        except (UnicodeDecodeError, json.JSONDecodeError) as e:
-            raise StudioError(f"request body is not JSON: {e}") from None
+    obj: Any = {} if not raw.strip() else loads_request(raw)
     if not isinstance(obj, dict):
         raise StudioError(f"request body must be a JSON object, got {type(obj).__name__}")
     check_fields(obj, allowed, required)
@@ -201,7 +198,9 @@ def _post_retime(studio: Studio, query: dict, body: dict) -> Response:
 
 
 def _post_save(studio: Studio, query: dict, body: dict) -> Response:
-    path = studio.session.save(body.get("path"))
+    path = studio.session.save(body.get("path"),
+                               confirm_outside=body.get("confirm_outside", False),
+                               overwrite=body.get("overwrite", False))
     return _json({"file": str(path)})
 
 
@@ -233,8 +232,8 @@ def _get_png(studio: Studio, query: dict, body: dict) -> Response:
 
 
 def _get_audio(studio: Studio, query: dict, body: dict) -> Response:
-    path = studio.session.audio_path()
-    return Response(200, path.read_bytes(), AUDIO_TYPES[path.suffix.lower()])
+    data, kind = studio.session.audio_bytes()
+    return Response(200, data, kind)
 
 
 def _get_peaks(studio: Studio, query: dict, body: dict) -> Response:
@@ -346,7 +345,8 @@ ROUTES: tuple[Route, ...] = (
     Route("POST", "/api/redo", _post_redo),
     Route("POST", "/api/simulate", _post_simulate),
     Route("POST", "/api/retime", _post_retime, {"mode": (str,)}, ("mode",)),
-    Route("POST", "/api/save", _post_save, {"path": (str, type(None))}),
+    Route("POST", "/api/save", _post_save, {"path": (str, type(None)), "confirm_outside": (bool,),
+                                            "overwrite": (bool,)}),
     Route("GET", "/api/file", _get_file),
     Route("POST", "/api/reload", _post_reload),
     Route("GET", "/api/export/csv", _get_csv, content_type="text/csv; charset=utf-8"),
@@ -391,7 +391,7 @@ def handle(studio: Studio, method: str, path: str, query: dict[str, list[str]],
         body = _body(raw, route.fields, route.required) if method == "POST" else {}
         return route.run(studio, query, body)
     except StudioError as e:
-        return error(str(e), e.status)
+        return studio_error(e)
     except PlannerError as e:
         return error(str(e), 409)
     except DriverError as e:

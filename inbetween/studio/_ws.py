@@ -41,6 +41,7 @@ from inbetween.drivers import DriverError
 from inbetween.planner import PlannerError
 
 from ._api import NUMBER, Studio, arm_link, check_fields, live_pose, start_play
+from ._json import loads_request
 from ._session import StudioError, dumps
 
 __all__ = ["ERROR_TYPE", "MAX_MESSAGE_BYTES", "MESSAGES", "STATUS_PERIOD_S", "WS_PATH", "Message",
@@ -167,10 +168,7 @@ class _Socket:
         never raises)."""
         kind = ident = None
         try:
-            try:
-                obj = json.loads(text, parse_constant=_no_constant)
-            except json.JSONDecodeError as e:
-                raise StudioError(f"message is not JSON: {e}") from None
+            obj = loads_request(text, "message")
             if not isinstance(obj, dict):
                 raise StudioError(f"message must be a JSON object, got {type(obj).__name__}")
             kind, ident = obj.get("type"), obj.get("id")
@@ -228,10 +226,6 @@ class _Socket:
 
         self._pusher = threading.Thread(target=push, name="studio-ws-status", daemon=True)
         self._pusher.start()
-
-
-def _no_constant(name: str) -> float:
-    raise StudioError(f"message: {name} is not a number JSON allows")
 
 
 def _error(line: str, kind: Any, ident: Any) -> dict[str, Any]:
