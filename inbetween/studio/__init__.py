@@ -7,12 +7,14 @@ modules in ``static/``). :func:`start` runs
 one in a background thread (tests, notebooks); :class:`StudioConfig` says what to open.
 
 Modules behind this facade: ``_session`` (the editing session and the plan the page draws),
-``_clipdoc`` (the clip file as a format-preserving TOML document), ``_api`` (one handler per
-endpoint), ``_server`` (the HTTP server and its checks), ``_live`` (the arm: live pose, play,
+``_clipdoc`` (the clip file as a format-preserving TOML document), ``_files`` (where a save
+may write and how, which sound file is served), ``_api`` (one handler per endpoint),
+``_server`` (the HTTP server, its checks and its limits), ``_live`` (the arm: live pose, play,
 capture), ``_ws`` (the WebSocket's messages, over wsproto).
 """
 
-from ._server import StudioServer, serve, start
+from ._server import ServerLimits, StudioServer, serve, start
 from ._session import Session, StudioConfig, StudioError
 
-__all__ = ["Session", "StudioConfig", "StudioError", "StudioServer", "serve", "start"]
+__all__ = ["ServerLimits", "Session", "StudioConfig", "StudioError", "StudioServer", "serve",
+           "start"]

@@ -7,8 +7,17 @@ other sites' pages; every ``/api/*`` request must carry the session token (32 ra
 URL-safe bytes a run) in ``X-Inbetween-Token``, and the page itself is served only at
 ``/?token=T``. Refusals are 403 with ``{"error": one line}``. Static files of the page are
 served from the package's ``static/`` folder (no token: they hold nothing secret; a path
-that leaves the folder is a 404). Bodies over 16 MB are refused (413). An unexpected error
-is a 500 with one line, never a traceback.
+that leaves the folder is a 404). An unexpected error is a 500 with one line, never a
+traceback.
+
+What a connection may take of the server is bounded (:class:`ServerLimits`): a body is
+judged by its ``Content-Length`` before a byte of it is read (over the limit: 413; missing on
+a POST: 411; not a number: 400), and read only once the Host, Origin and token checks have
+passed (a refused request's body is never read; its connection is closed). Every read and
+write on a connection waits at most ``timeout_s`` (an idle keep-alive connection is closed
+after it), and a request's head and body must arrive within ``request_timeout_s`` however
+slowly the bytes trickle in. A client that goes away mid-request is let go quietly: no
+traceback on standard error (:meth:`StudioServer.handle_error`).
 
 ``GET /api/ws`` upgrades to the WebSocket of live mode and play on the arm (:mod:`._ws`):
 the same Host/Origin checks, and the token in the query (``?token=T``: a browser cannot set
@@ -18,12 +27,16 @@ a WebSocket's headers) or the header; refused with the same 403 before any upgra
 from __future__ import annotations
 
 import gc
+import io
 import mimetypes
+import re
 import secrets
 import socket
 import sys
 import threading
+import time
 import webbrowser
+from dataclasses import dataclass
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
@@ -35,11 +48,62 @@ from ._live import ArmLink
 from ._session import Session, StudioConfig, StudioError
 from ._ws import WS_PATH, serve_socket
 
-__all__ = ["PAGE_ROUTES", "STATIC_DIR", "StudioServer", "serve", "start"]
+__all__ = ["PAGE_ROUTES", "STATIC_DIR", "ServerLimits", "StudioServer", "serve", "start"]
 
 STATIC_DIR = Path(__file__).resolve().parent / "static"
 TOKEN_HEADER = "X-Inbetween-Token"
-_MAX_BODY = 16 * 1024 * 1024
+_LENGTH = re.compile(r"[0-9]{1,19}")
+_BODY_METHODS = ("POST", "PUT", "PATCH")
+
+
+@dataclass(frozen=True)
+class ServerLimits:
+    """What one connection may take of the studio's server.
+
+    Attributes:
+        max_body_bytes: the largest request body, bytes; a larger one is refused by its
+            ``Content-Length`` (413) without being read.
+        timeout_s: the longest one read or write on a connection may wait, s (an idle
+            keep-alive connection is closed after it; the WebSocket, once open, waits as
+            long as the page keeps it).
+        request_timeout_s: the longest a request's head and body may take to arrive, s (a
+            client that sends a byte now and then is cut off all the same).
+    """
+
+    max_body_bytes: int = 16 * 1024 * 1024
+    timeout_s: float = 30.0
+    request_timeout_s: float = 60.0
+
+    def __post_init__(self) -> None:
+        if not self.max_body_bytes >= 0:
+            raise ValueError(f"max_body_bytes must be >= 0, got {self.max_body_bytes}")
+        for name in ("timeout_s", "request_timeout_s"):
+            value = getattr(self, name)
+            if not value > 0:
+                raise ValueError(f"{name} must be a positive number of seconds, got {value!r}")
+
+
+class _DeadlineReader(io.RawIOBase):
+    """The connection's socket as a raw stream whose reads wait at most the handler's
+    ``read_timeout_s``, and not past its ``deadline`` (a monotonic time, or None)."""
+
+    def __init__(self, handler: _Handler) -> None:
+        self.handler = handler
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buffer) -> int:  # noqa: ANN001 (a writable buffer)
+        h = self.handler
+        wait = h.read_timeout_s
+        if h.deadline is not None:
+            left = h.deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError(f"the request did not arrive within "
+                                   f"{h.server.limits.request_timeout_s:g} s")
+            wait = left if wait is None else min(wait, left)
+        h.connection.settimeout(wait)
+        return h.connection.recv_into(buffer)
 _TYPES = {".js": "text/javascript", ".mjs": "text/javascript", ".css": "text/css",
           ".html": "text/html", ".json": "application/json", ".svg": "image/svg+xml",
           ".png": "image/png", ".wasm": "application/wasm", ".txt": "text/plain",
@@ -65,6 +129,22 @@ class _Handler(BaseHTTPRequestHandler):
     # segment waits for an acknowledgement (Nagle against delayed ACKs costs 40 ms a request)
     wbufsize = 1 << 16
     disable_nagle_algorithm = True
+    deadline: float | None = None           # when the request must have arrived (monotonic)
+    read_timeout_s: float | None = None     # the longest one read waits
+
+    def setup(self) -> None:
+        """The connection's timeouts (:class:`ServerLimits`), its reads through
+        :class:`_DeadlineReader`."""
+        limits = self.server.limits
+        self.read_timeout_s = limits.timeout_s
+        super().setup()
+        self.connection.settimeout(limits.timeout_s)
+        self.rfile.close()                       # the plain reader super() made
+        self.rfile = io.BufferedReader(_DeadlineReader(self), 1 << 16)
+
+    def handle_one_request(self) -> None:
+        self.deadline = time.monotonic() + self.server.limits.request_timeout_s
+        super().handle_one_request()
 
     # quiet: the command's standard output carries the URL only
     def log_message(self, format: str, *args: object) -> None:  # noqa: A002
@@ -80,6 +160,7 @@ class _Handler(BaseHTTPRequestHandler):
         self._send(error(message or self.responses.get(code, ("error",))[0], code))
 
     def _send(self, r: Response, head_only: bool = False) -> None:
+        self.connection.settimeout(self.server.limits.timeout_s)   # a read may have shortened it
         self.send_response(r.status)
         self.send_header("Content-Type", r.content_type)
         self.send_header("Content-Length", str(len(r.body)))
@@ -126,20 +207,36 @@ class _Handler(BaseHTTPRequestHandler):
         return given is not None and secrets.compare_digest(given.encode(),
                                                             self.server.token.encode())
 
-    def _read_body(self) -> bytes | Response:
-        if self.headers.get("Transfer-Encoding"):
+    def _body_length(self, method: str) -> int | Response:
+        """The body's length by its headers, before a byte of it is read: 411 chunked, or a
+        POST without ``Content-Length``; 400 a length that is not a number (or two that
+        differ); 413 over :attr:`ServerLimits.max_body_bytes`."""
+        if self.headers.get("Transfer-Encoding") is not None:
             self.close_connection = True
             return error("chunked request bodies are not accepted: send Content-Length", 411)
-        text = self.headers.get("Content-Length", "0")
-        try:
-            length = int(text)
-        except ValueError:
+        values = {v.strip() for v in self.headers.get_all("Content-Length") or []}
+        if not values:
+            if method in _BODY_METHODS:
+                self.close_connection = True
+                return error(f"{method} needs a Content-Length (the body's size in bytes)", 411)
+            return 0
+        text = values.pop()
+        if values or not _LENGTH.fullmatch(text):
             self.close_connection = True
-            return error(f"Content-Length {text!r} is not a number", 400)
-        if length < 0 or length > _MAX_BODY:
+            shown = text if not values else "two different values"
+            return error(f"Content-Length {shown[:40]!r} is not a number of bytes", 400)
+        length, limit = int(text), self.server.limits.max_body_bytes
+        if length > limit:
             self.close_connection = True
-            return error(f"request body of {length} bytes refused (at most {_MAX_BODY})", 413)
-        return self.rfile.read(length) if length else b""
+            return error(f"request body of {length} bytes refused (at most {limit})", 413)
+        return length
+
+    def _read_body(self, length: int) -> bytes:
+        """The body's ``length`` bytes (a ConnectionResetError when the client stops short)."""
+        body = self.rfile.read(length) if length else b""
+        if len(body) < length:
+            raise ConnectionResetError(f"the client sent {len(body)} of {length} bytes")
+        return body
 
     def _dispatch(self, method: str) -> None:
         try:
@@ -147,8 +244,14 @@ class _Handler(BaseHTTPRequestHandler):
                 self._websocket()
                 return
             self._send(self._answer(method))
-        except (BrokenPipeError, ConnectionResetError):
+        except ConnectionError:             # the client went away: nothing to answer
             self.close_connection = True
+        except TimeoutError as e:           # too slow: one line, if it still listens
+            self.close_connection = True
+            try:
+                self._send(error(f"request timed out: {e}", 408))
+            except OSError:
+                pass
         except Exception as e:  # the last guard: one line, never a traceback
             self.close_connection = True
             print(f"studio: {method} {self.path}: {type(e).__name__}: {e}", file=sys.stderr)
@@ -176,27 +279,36 @@ class _Handler(BaseHTTPRequestHandler):
                                 headers={"Upgrade": "websocket"}))
             return
         self.wfile.flush()
+        # an open WebSocket waits for the page as long as the page keeps it open
+        self.deadline = self.read_timeout_s = None
+        self.connection.settimeout(None)
         head = self.raw_requestline + b"".join(
             f"{k}: {v}\r\n".encode("latin-1", "replace") for k, v in self.headers.items())
         serve_socket(self.connection, self.rfile, self.server.studio, head + b"\r\n",
                      self.server.sockets)
 
     def _answer(self, method: str) -> Response:
+        """The checks in the order that costs a refused client least: Host and Origin, the
+        body's length by its headers, the token; only then is the body read."""
         refused = self._refusal()
-        body = self._read_body()
-        if isinstance(body, Response):
-            return body
         if refused is not None:
+            self.close_connection = True     # its body, if any, is never read
             return refused
+        length = self._body_length(method)
+        if isinstance(length, Response):
+            return length
         url = urlsplit(self.path)
         path = url.path
         query = parse_qs(url.query, keep_blank_values=True)
         if path.startswith("/api/") or path == "/api":
             if not self._token_ok(self.headers.get(TOKEN_HEADER)):
+                self.close_connection = self.close_connection or length > 0
                 return error(f"refused: missing or wrong session token (header "
                              f"{TOKEN_HEADER}; the URL that inbetween studio printed has it)",
                              403)
+            body = self._read_body(length)
             return handle(self.server.studio, method, path, query, body)
+        self._read_body(length)
         if method != "GET":
             return error(f"{method} {path}: only GET is served outside /api", 405)
         if path in _INDEX_PATHS:
@@ -233,6 +345,7 @@ class StudioServer(ThreadingHTTPServer):
         studio: the session and the arm's link the API works on.
         port: the TCP port (0: any free one).
         verbose: log each request on standard error.
+        limits: what one connection may take (body size, timeouts).
 
     Attributes:
         token: the session token (32 random URL-safe bytes).
@@ -242,8 +355,10 @@ class StudioServer(ThreadingHTTPServer):
     daemon_threads = True
     allow_reuse_address = True
 
-    def __init__(self, studio: Studio, port: int = 0, verbose: bool = False) -> None:
+    def __init__(self, studio: Studio, port: int = 0, verbose: bool = False,
+                 limits: ServerLimits | None = None) -> None:
         self.studio = studio
+        self.limits = limits if limits is not None else ServerLimits()
         self.token = secrets.token_urlsafe(32)
         self.sockets: set = set()     # the open WebSockets, closed when the server stops
         self.verbose = verbose
@@ -256,6 +371,15 @@ class StudioServer(ThreadingHTTPServer):
     @property
     def url(self) -> str:
         return f"http://127.0.0.1:{self.server_port}/?token={self.token}"
+
+    def handle_error(self, request, client_address) -> None:  # noqa: ANN001 (socketserver's)
+        """A request that failed outside the handler's own guard: quiet for a client that
+        went away or was too slow, else one line on standard error (never a traceback)."""
+        exc = sys.exc_info()[1]
+        if isinstance(exc, (ConnectionError, TimeoutError)):
+            return
+        print(f"studio: a request from {client_address[0]} failed: "
+              f"{type(exc).__name__}: {exc}", file=sys.stderr)
 
     def start(self) -> StudioServer:
         """Serve in a background thread; returns the server."""
@@ -303,17 +427,19 @@ def build(config: StudioConfig) -> Studio:
     return Studio(session, link)
 
 
-def start(config: StudioConfig, verbose: bool = False) -> StudioServer:
+def start(config: StudioConfig, verbose: bool = False,
+          limits: ServerLimits | None = None) -> StudioServer:
     """A studio serving ``config`` in a background thread (``stop()`` ends it).
 
     Args:
         config: the clip, the arm, the port and the HTTP port.
         verbose: log each request on standard error.
+        limits: what one connection may take (default :class:`ServerLimits`).
 
     Returns:
         The running :class:`StudioServer`; its ``url`` has the token.
     """
-    return StudioServer(build(config), config.http_port, verbose).start()
+    return StudioServer(build(config), config.http_port, verbose, limits).start()
 
 
 def serve(config: StudioConfig, on_ready=None, verbose: bool = False) -> None:

@@ -18,7 +18,7 @@ from dynamixel_sdk import PacketHandler, PortHandler
 
 from inbetween.drivers.dynamixel import rad_from_ticks
 from inbetween.drivers.virtual import VirtualSerial, attach
-from inbetween.studio import StudioConfig, StudioServer, start
+from inbetween.studio import ServerLimits, StudioConfig, StudioServer, start
 
 ROOT = Path(__file__).resolve().parents[3]
 WAVE = ROOT / "examples" / "wave.toml"
@@ -70,9 +70,10 @@ class Client:
 
 
 @contextlib.contextmanager
-def running(**config) -> Iterator[tuple[StudioServer, Client]]:
-    """A studio of ``StudioConfig(**config)`` on an ephemeral port, stopped afterwards."""
-    server = start(StudioConfig(**config))
+def running(limits: ServerLimits | None = None, **config) -> Iterator[tuple[StudioServer, Client]]:
+    """A studio of ``StudioConfig(**config)`` on an ephemeral port (``limits``: the server's,
+    default :class:`ServerLimits`), stopped afterwards."""
+    server = start(StudioConfig(**config), limits=limits)
     try:
         yield server, Client(server)
     finally:
