@@ -177,7 +177,9 @@ class _WaveStudio:
         if play["mode"] != "idle":
             assert s.api("POST", "/api/stop")[0] == 200
         if s.state()["file"] != str(self.clip):
-            status, body = s.api("POST", "/api/save", {"path": str(self.clip)})
+            status, body = s.api("POST", "/api/save", {"path": str(self.clip),
+                                                       "overwrite": True,
+                                                       "confirm_outside": True})
             assert status == 200, body
         self._clean_folder()
         status, body = s.api("POST", "/api/reload")

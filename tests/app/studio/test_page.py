@@ -591,6 +591,42 @@ def test_save_as_writes_another_file(studio_page, studio):
     assert page.locator("#file-name").inner_text() == "copy.toml"
 
 
+def test_save_as_asks_before_replacing_a_file_and_cancelled_writes_nothing(studio_page, studio):
+    """The server refuses to replace a file unconfirmed (409 with ``confirm``); the page asks
+    with confirm() naming the file, and sends the save again only when the user agrees."""
+    page = studio_page
+    target = studio.clip.parent / "other.toml"
+    target.write_text(studio.clip.read_text().replace("duration_s = 6.0", "duration_s = 7.0"))
+    before = target.read_text()
+    asked: list[tuple[str, str]] = []
+    agree = {"replace": False}
+
+    def answer(dialog) -> None:
+        asked.append((dialog.type, dialog.message))
+        if dialog.type == "prompt":
+            dialog.accept(str(target))
+        elif agree["replace"]:
+            dialog.accept()
+        else:
+            dialog.dismiss()
+
+    page.on("dialog", answer)
+    try:
+        page.click("#btn-save-as")
+        page.wait_for_function(
+            "() => document.getElementById('message-text').textContent.includes('not saved')")
+        assert [t for t, _ in asked] == ["prompt", "confirm"]
+        assert str(target) in asked[1][1] and "exists" in asked[1][1]
+        assert target.read_text() == before and studio.state()["file"] == str(studio.clip)
+        agree["replace"] = True
+        page.click("#btn-save-as")
+        page.wait_for_function("() => studio.state.file && studio.state.file.endsWith('other.toml')")
+        assert [t for t, _ in asked] == ["prompt", "confirm"] * 2
+        assert target.read_text() == studio.clip.read_text()
+    finally:
+        page.remove_listener("dialog", answer)
+
+
 def test_without_a_port_the_arm_panel_is_hidden(studio_factory, page_factory, tmp_path):
     clip = tmp_path / "wave.toml"
     clip.write_text((ROOT / "examples" / "wave.toml").read_text())

@@ -18,6 +18,11 @@ import { Timeline } from './timeline.js';
 import { Metrics, VIEW_ACTIONS, VIEW_STATE, isShown } from './viewstate.js';
 
 const $ = (id) => document.getElementById(id);
+// The questions a Save as asks before the server writes, by the body field that confirms it.
+const SAVE_QUESTIONS = {
+  overwrite: (file) => `${file} exists. Replace it with this clip?`,
+  confirm_outside: (file) => `${file} is outside the clip's folder. Save the clip there?`,
+};
 
 // The 3D view is another module; the page works without it (a note says why).
 let View3D = null;
@@ -360,14 +365,32 @@ class Studio {
   undo() { return this.queue.then(() => this.call('/api/undo', {}, 'undo')); }
   redo() { return this.queue.then(() => this.call('/api/redo', {}, 'redo')); }
 
+  // Save the clip (to `path`: Save as). A save the server will do only once the user has
+  // confirmed it (a file that exists, a folder outside the clip's: its answer names the body
+  // field in `confirm` and the file in `path`) is asked with confirm(), naming the file, and
+  // sent again with the field set; cancelled, nothing is written.
   async save(path) {
     await this.queue;
     this.busy(1);
     try {
-      const r = await post('/api/save', path ? { path } : {});
-      this.setState(await get('/api/state'));
-      this.flash(`saved ${r.file}`);
-      return r.file;
+      const body = path ? { path } : {};
+      for (;;) {
+        try {
+          const r = await post('/api/save', body);
+          this.setState(await get('/api/state'));
+          this.flash(`saved ${r.file}`);
+          return r.file;
+        } catch (e) {
+          const ask = e.data && e.data.confirm;
+          const question = SAVE_QUESTIONS[ask];
+          if (!path || !question || body[ask]) throw e;
+          if (!confirm(question(e.data.path))) {
+            this.showMessage(`save: not saved (${e.data.path})`);
+            return null;
+          }
+          body[ask] = true;
+        }
+      }
     } catch (e) {
       this.showMessage(`save: ${e.message}`);
       return null;
