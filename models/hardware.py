@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from inbetween.planner.arm import Arm
+from inbetween.planner.clipfile import read_toml
 from inbetween.planner.errors import PlannerError
 
 __all__ = [
@@ -235,13 +235,7 @@ class HardwareMap:
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
-    try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
-    except FileNotFoundError:
-        raise PlannerError(f"{path}: no such hardware file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise PlannerError(f"{path}: not valid TOML: {exc}") from None
+    return read_toml(path, "hardware")
 
 
 def _voltage_rows(fields: dict[str, Any]) -> dict[str, tuple[float, ...]]:

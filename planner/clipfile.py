@@ -40,6 +40,8 @@ from __future__ import annotations
 
 import copy
 import math
+import os
+import stat
 import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -63,8 +65,9 @@ if TYPE_CHECKING:
     from inbetween.planner.arm import Arm
     from inbetween.planner.timing import TimeMap
 
-__all__ = ["clip_from_data", "dumps_clip", "load_clip", "loads_clip", "read_text", "read_toml",
-           "home_clip_data", "keyed_pose_data", "retimed_clip_data", "save_clip"]
+__all__ = ["MAX_TEXT_BYTES", "clip_from_data", "dumps_clip", "home_clip_data", "keyed_pose_data",
+           "load_clip", "loads_clip", "parse_toml", "read_text", "read_toml", "retimed_clip_data",
+           "save_clip"]
 
 _CLIP_FIELDS = {"arm", "ee", "fps", "duration_s", "loop", "mode", "tracks", "effector", "name",
                 "poses", "weights", "audio", "audio_offset_s"}
@@ -272,11 +275,7 @@ def loads_clip(text: str, source: str = "<clip>", name: str = "clip") -> Clip:
     Raises:
         PlannerError: invalid TOML or an invalid clip, naming the place and the value.
     """
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise PlannerError(f"{source}: not valid TOML: {e}") from None
-    return _Reader(source).clip(doc, name)
+    return _Reader(source).clip(parse_toml(text, source), name)
 
 
 def clip_from_data(doc: dict, source: str = "<clip>", name: str = "clip") -> Clip:
@@ -298,9 +297,15 @@ def clip_from_data(doc: dict, source: str = "<clip>", name: str = "clip") -> Cli
     return _Reader(source).clip(doc, name)
 
 
+#: The largest text file (a clip, a map…) read, bytes: a recorded hour at 100 fps on six
+#: joints written as keys is about 35 MB.
+MAX_TEXT_BYTES = 64 * 1024 * 1024
+
+
 def read_text(path: str | Path, what: str) -> str:
-    """The text of the ``what`` file at ``path`` (a clip, a map…); a missing or unreadable
-    file is a one-line :class:`PlannerError` naming it (``no such clip file``).
+    """The text of the ``what`` file at ``path`` (a clip, a map…); a missing, unreadable or
+    too large file, or one that is not a regular file (a device, a FIFO, a folder), is a
+    one-line :class:`PlannerError` naming it (``no such clip file``).
 
     Args:
         path: the file.
@@ -309,16 +314,54 @@ def read_text(path: str | Path, what: str) -> str:
         the file's text (UTF-8).
     """
     try:
-        return Path(path).read_text(encoding="utf-8")
+        # O_NONBLOCK: opening a FIFO without a writer would wait for ever
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        try:
+            info = os.fstat(fd)
+            if not stat.S_ISREG(info.st_mode):
+                raise PlannerError(f"{path}: cannot read the {what}: not a regular file")
+            if info.st_size > MAX_TEXT_BYTES:
+                raise PlannerError(f"{path}: cannot read the {what}: {info.st_size} bytes, over "
+                                   f"the limit of {MAX_TEXT_BYTES} bytes")
+            f = os.fdopen(fd, "rb")
+        except BaseException:
+            os.close(fd)
+            raise
+        with f:
+            data = f.read(MAX_TEXT_BYTES + 1)
+        if len(data) > MAX_TEXT_BYTES:   # grew since it was looked at
+            raise PlannerError(f"{path}: cannot read the {what}: over the limit of "
+                               f"{MAX_TEXT_BYTES} bytes")
+        return data.decode("utf-8")
     except FileNotFoundError:
         raise PlannerError(f"{path}: no such {what} file") from None
     except (OSError, UnicodeDecodeError) as e:
         raise PlannerError(f"{path}: cannot read the {what}: {e}") from None
 
 
+def parse_toml(text: str, source: str) -> dict[str, Any]:
+    """``text`` parsed as TOML; invalid TOML, or nesting deeper than the parser can follow,
+    is a one-line :class:`PlannerError` naming ``source``.
+
+    Args:
+        text: the document.
+        source: the file (or ``"<clip>"``), for the messages.
+    Returns:
+        the parsed document.
+    """
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise PlannerError(f"{source}: not valid TOML: {' '.join(str(e).split())}") from None
+    except RecursionError:
+        # tomllib recurses once per nested array or inline table
+        raise PlannerError(f"{source}: not valid TOML: arrays or tables nested too deep "
+                           "to read") from None
+
+
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:
-    """The TOML document of the ``what`` file at ``path``, as :func:`read_text` reads it;
-    invalid TOML is a one-line :class:`PlannerError` too.
+    """The TOML document of the ``what`` file at ``path``, as :func:`read_text` reads it and
+    :func:`parse_toml` parses it.
 
     Args:
         path: the file.
@@ -326,11 +369,7 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
     Returns:
         the parsed document.
     """
-    try:
-        return tomllib.loads(read_text(path, what))
-    except tomllib.TOMLDecodeError as e:
-        raise PlannerError(f"{path}: cannot read the {what}: {' '.join(str(e).split())}") \
-            from None
+    return parse_toml(read_text(path, what), str(path))
 
 
 def load_clip(path: str | Path) -> Clip:

@@ -36,7 +36,7 @@ __all__ = ["import_gltf"]
 _MODES = {"STEP": "step", "LINEAR": "linear", "CUBICSPLINE": "hermite"}
 #: Times or slopes beyond these are not an animation but a broken file.
 _ABSURD_TIME_S, _ABSURD_SLOPE = 1e6, 1e5
-#: The highest frame rate taken from a file's clip settings (Hz); beyond it, 100 Hz.
+#: The highest frame rate taken from a file's clip settings (Hz); beyond it, 100 Hz, with a note.
 _MAX_FPS = 10000.0
 #: The extras key under which ``inbetween export`` records the clip's own settings.
 CLIP_EXTRA = "inbetween_clip"
@@ -278,9 +278,15 @@ class _Importer:
         last = max(t.keys[-1].time_s for t in tracks)
         # Settings another tool may have edited are taken only when sane (a rate of 1e300
         # frames per second would make a plan of the clip exhaust memory).
-        if not (isinstance(duration, (int, float)) and last <= duration <= _ABSURD_TIME_S):
+        if duration is not None and not (isinstance(duration, (int, float))
+                                         and last <= duration <= _ABSURD_TIME_S):
+            self.notes.append(f"extras.{CLIP_EXTRA}.duration_s {duration!r} is not a duration "
+                              f"from the last key ({last:g} s) to {_ABSURD_TIME_S:g} s: the clip "
+                              "ends at its last key")
             duration = None
         if not (isinstance(fps, (int, float)) and 0 < fps <= _MAX_FPS):
+            self.notes.append(f"extras.{CLIP_EXTRA}.fps {fps!r} is outside (0, {_MAX_FPS:g}]: "
+                              "the clip is planned at 100 fps")
             fps = 100.0
         clip = Clip(arm=arm_ref, fps=float(fps), tracks=tuple(tracks), loop=loop,
                     duration_s=None if duration is None else float(duration),

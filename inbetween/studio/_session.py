@@ -42,6 +42,7 @@ from inbetween.planner.clipfile import (
     clip_from_data,
     home_clip_data,
     keyed_pose_data,
+    parse_toml,
     read_text,
     retimed_clip_data,
 )
@@ -238,10 +239,10 @@ class Session:
     def _read(path: Path) -> tuple[dict, Any]:
         """The clip file's canonical data and its TOML document (one-line errors)."""
         text = read_text(path, "clip")
+        data = parse_toml(text, str(path))
         try:
-            data = tomllib.loads(text)
             document = _clipdoc.parse(text)
-        except (tomllib.TOMLDecodeError, TOMLKitError) as e:
+        except (TOMLKitError, RecursionError) as e:
             raise PlannerError(f"{path}: not valid TOML: {e}") from None
         return _clipdoc.canonical(data), document
 

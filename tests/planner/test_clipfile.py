@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 
 import numpy as np
 import pytest
@@ -14,12 +15,14 @@ from hypothesis import strategies as st
 
 from inbetween.planner.arm import Arm
 from inbetween.planner.clipfile import (
+    MAX_TEXT_BYTES,
     clip_from_data,
     dumps_clip,
     home_clip_data,
     keyed_pose_data,
     load_clip,
     loads_clip,
+    read_toml,
     retimed_clip_data,
     save_clip,
 )
@@ -262,3 +265,31 @@ def test_keyed_pose_data_replaces_a_key_within_half_a_frame_and_adds_one_elsewhe
     out, _ = keyed_pose_data(data, clip, arm, 0.5, np.zeros(2))
     assert [k["t"] for k in out["tracks"]["a"]["keys"]] == [0.0, 0.5, 1.0]
     assert out["duration_s"] == 1.0
+
+
+@pytest.mark.parametrize("depth", [5_000, 200_000])
+def test_toml_nested_deeper_than_the_parser_follows_is_one_line(tmp_path, depth):
+    """tomllib recurses once per nested array: a hostile file is refused, not a
+    RecursionError."""
+    path = tmp_path / "deep.toml"
+    path.write_text("arm = 'desk6'\nx = " + "[" * depth + "]" * depth + "\n")
+    with pytest.raises(PlannerError, match=r"deep\.toml: not valid TOML") as e:
+        load_clip(path)
+    assert "\n" not in str(e.value)
+    with pytest.raises(PlannerError, match="nested too deep|not valid TOML"):
+        read_toml(path, "map")
+
+
+def test_a_clip_file_that_is_not_a_regular_file_or_too_large_is_refused(tmp_path):
+    fifo = tmp_path / "take.toml"
+    os.mkfifo(fifo)   # opened for reading, a FIFO with no writer would block for ever
+    with pytest.raises(PlannerError, match=r"take\.toml: cannot read the clip: not a regular"):
+        load_clip(fifo)
+    with pytest.raises(PlannerError, match="cannot read the map: not a regular file"):
+        read_toml(tmp_path, "map")   # a folder
+    huge = tmp_path / "huge.toml"
+    with huge.open("wb") as f:
+        f.truncate(MAX_TEXT_BYTES + 1)   # sparse: nothing is written to the disk
+    with pytest.raises(PlannerError, match=rf"{MAX_TEXT_BYTES + 1} bytes, over the limit of "
+                                           rf"{MAX_TEXT_BYTES} bytes"):
+        load_clip(huge)

@@ -206,3 +206,21 @@ def test_bad_maps_are_one_line(tmp_path, arm, text, expected):
 def test_an_unknown_action_lists_the_animations(arm):
     with pytest.raises(PlannerError, match=r"no animation 'Run'; its animations: Wave"):
         import_gltf(GLB, arm, MAP, action="Run")
+
+
+@pytest.mark.parametrize(("settings", "fps", "said"), [
+    ({"fps": 1e300}, 100.0, "fps 1e+300 is outside (0, 10000]: the clip is planned at 100 fps"),
+    ({"fps": -25}, 100.0, "fps -25 is outside (0, 10000]"),
+    ({"fps": "fast"}, 100.0, "fps 'fast' is outside"),
+    ({"fps": 50, "duration_s": -5}, 50.0, "duration_s -5 is not a duration from the last key"),
+])
+def test_clip_settings_another_tool_broke_are_replaced_with_a_note(tmp_path, arm, settings,
+                                                                   fps, said):
+    g = pygltflib.GLTF2().load(str(GLB))
+    g.animations[0].extras = {"inbetween_clip": settings}
+    path = tmp_path / GLB.name
+    g.save(str(path))
+    imported = import_gltf(path, arm, MAP)
+    assert [n for n in imported.notes if said in n], imported.notes
+    assert imported.clip.fps == fps
+    assert imported.clip.duration_s is None
