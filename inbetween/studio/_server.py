@@ -54,6 +54,8 @@ STATIC_DIR = Path(__file__).resolve().parent / "static"
 TOKEN_HEADER = "X-Inbetween-Token"
 _LENGTH = re.compile(r"[0-9]{1,19}")
 _BODY_METHODS = ("POST", "PUT", "PATCH")
+#: How often the background serving loop looks whether stop() was asked for, s.
+_STOP_POLL_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -383,8 +385,10 @@ class StudioServer(ThreadingHTTPServer):
 
     def start(self) -> StudioServer:
         """Serve in a background thread; returns the server."""
+        # stop() waits for the serving loop's next look at its flag: at socketserver's
+        # default 0.5 s, half a second of every stop (a test's studio, the demo's)
         self._thread = threading.Thread(target=self.serve_forever, name="studio-http",
-                                        daemon=True)
+                                        kwargs={"poll_interval": _STOP_POLL_S}, daemon=True)
         self._thread.start()
         return self
 
