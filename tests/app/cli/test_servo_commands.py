@@ -192,16 +192,17 @@ def test_cli_calibrate_virtual_then_play_and_scan_with_it(tmp_path, capsys):
     (["calibrate", "--port", "/dev/no-such-port", "-o", "x.toml"], "cannot open"),
     (["bus", "--pty", "--baud", "12345"], "bus --baud: 12345 baud is not an X-series rate"),
 ])
-def test_cli_user_errors_are_one_line_exit_2(tmp_path, argv, words):
+def test_cli_user_errors_are_one_line_exit_2(tmp_path, capsys, argv, words):
+    """In process (``python -m inbetween``'s one line: tests/app/cli/test_main.py)."""
     clip = tmp_path / "tiny.toml"
     clip.write_text(SHORT_CLIP)
     subs = {"CLIP": str(clip), "OMX": str(ROOT / "models/omx4.toml"), "DESK": str(ROOT / "models/desk6.toml"),
             "T.csv": str(tmp_path / "t.csv"), "out.txt": str(tmp_path / "out.txt"),
             "x.toml": str(tmp_path / "x.toml")}
-    run = subprocess.run([sys.executable, "-m", "inbetween", *[subs.get(a, a) for a in argv]],
-                         capture_output=True, text=True, cwd=ROOT, timeout=60)
-    lines = run.stderr.strip().splitlines()
-    assert run.returncode == 2 and len(lines) == 1 and words in lines[0], run.stderr
+    code = main([subs.get(a, a) for a in argv])
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and words in lines[0], err
     assert not (tmp_path / "x.toml").exists()
 
 
