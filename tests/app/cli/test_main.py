@@ -4,7 +4,9 @@ and exit 2."""
 
 from __future__ import annotations
 
+import argparse
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inbetween.cli import main
+from inbetween.cli import build_parser, main
 from inbetween.planner.trajectory import Trajectory
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -94,3 +96,37 @@ def test_bad_input_exits_2_with_one_line(tmp_path: Path, capsys, argv: list[str]
     assert main(["sim", *argv, "--report", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("inbetween sim: error:") and err.count("\n") == 1
+
+
+# Named once below the README's Commands table rather than in every row.
+_SHARED_OPTIONS = {"--arm", "--ee", "--map", "--hardware", "--json"}
+
+
+def _readme_command_rows() -> dict[str, set[str]]:
+    """The README's Commands table: command -> the options its row writes (``-o`` as
+    ``--output``, ``--no-X`` as ``--X``)."""
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    table = text[text.index("## Commands"):text.index("`--arm` takes a built-in arm")]
+    rows = {}
+    for line in table.splitlines():
+        if m := re.match(r"\| `inbetween (\w+)", line):
+            words = set(re.findall(r"(?<![\w-])(--[a-z][a-z-]*|-o)\b", line))
+            rows[m.group(1)] = {"--output" if w == "-o" else w.replace("--no-", "--")
+                                for w in words}
+    return rows
+
+
+def test_the_readmes_commands_table_has_every_command_and_its_options():
+    """Every subcommand has its row; every option a row writes is the command's, and every
+    option of a command is in its row or among the shared ones the text below names."""
+    parser = build_parser()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    rows = _readme_command_rows()
+    assert set(rows) == set(commands.choices)
+    for name, sub in commands.choices.items():
+        options = {o for a in sub._actions for o in a.option_strings if o.startswith("--")}
+        options.discard("--help")
+        options = {o.replace("--no-", "--") for o in options}
+        assert rows[name] <= options, (name, rows[name] - options)
+        assert options - _SHARED_OPTIONS <= rows[name], (name, options - _SHARED_OPTIONS - rows[name])
