@@ -126,11 +126,14 @@ def _serve(args: argparse.Namespace, bus: VirtualBus, arm_name: str | None) -> i
           f"{args.baud} baud{' on the simulated arm' if args.sim else ''}, on {path}; "
           f"Ctrl-C stops", file=sys.stderr)
     done = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: done.set())
+    # the caller's handlers back afterwards (main() may run inside another program)
+    before = {sig: signal.signal(sig, lambda *_: done.set())
+              for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         while not done.wait(0.2):
             pass
     finally:
         stop()
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
     return 0

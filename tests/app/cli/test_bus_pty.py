@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import dynamixel_sdk.port_handler as sdk_port
@@ -126,3 +127,22 @@ def test_bus_user_errors_are_one_line(argv, words, capsys):
     assert main(["bus", "--pty", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
+
+
+def test_bus_in_process_puts_the_callers_signal_handlers_back(capsys):
+    """main(["bus", ...]) inside another program (here pytest) serves until SIGTERM, then
+    leaves SIGINT and SIGTERM as it found them."""
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def stop_when_serving() -> None:
+        # SIGTERM only once the command's handler is in place (else it would end pytest)
+        while signal.getsignal(signal.SIGTERM) is before[signal.SIGTERM]:
+            time.sleep(0.01)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    stopper = threading.Thread(target=stop_when_serving, daemon=True)
+    stopper.start()
+    assert main(["bus", "--pty", "--ids", "1", "--model", "xl430_w250"]) == 0
+    stopper.join(timeout=10)
+    assert capsys.readouterr().out.startswith("/dev/pts/")
+    assert {s: signal.getsignal(s) for s in before} == before
