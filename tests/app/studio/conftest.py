@@ -95,7 +95,7 @@ def start_studios(*specs: tuple[Path, str | None, tuple[str, ...]]) -> list[Stud
     """Several ``inbetween studio CLIP [--port PORT] OPTIONS…`` started together (their
     start-ups overlap), one ``(clip, port or None: no arm attached, options)`` each; the
     URL is each one's first line of standard output."""
-    env = dict(os.environ)
+    env = dict(os.environ, PYTHONFAULTHANDLER="1")   # studio_rig.interrupt's dump
     env.setdefault("MUJOCO_GL", "egl")
     launched = []
     for clip, port, extra in specs:

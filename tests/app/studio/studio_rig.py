@@ -9,6 +9,8 @@ import http.client
 import json
 import math
 import shutil
+import signal
+import subprocess
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -227,3 +229,18 @@ class WebSocketClient:
         except Exception:  # noqa: BLE001 (already closed)
             pass
         self.sock.close()
+
+
+def interrupt(proc: subprocess.Popen, timeout_s: float = 60.0) -> str:
+    """Ctrl-C to ``proc`` (an ``inbetween studio`` of the test's) and its standard error once
+    it ended. If it has not ended within ``timeout_s``, SIGABRT makes its faulthandler (the
+    process runs with ``PYTHONFAULTHANDLER=1``) print where every thread was, and the test
+    fails with that."""
+    proc.send_signal(signal.SIGINT)
+    try:
+        return proc.communicate(timeout=timeout_s)[1]
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)
+        err = proc.communicate(timeout=30)[1]
+        raise AssertionError(f"inbetween studio did not end within {timeout_s:g} s of "
+                             f"Ctrl-C; its threads then:\n{err}") from None

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import os
 import resource
-import signal
 import socket
 import stat
 import wave
@@ -18,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from studio_rig import WAVE, Client, running, wait_for
+from studio_rig import WAVE, Client, interrupt, running, wait_for
 
 from inbetween.studio import ServerLimits, Session, StudioConfig, StudioError
 from inbetween.studio._json import MAX_JSON_DEPTH
@@ -391,8 +390,7 @@ def test_no_traceback_for_clients_that_go_away(folders, studio_factory):
         hang_up(f"GET /api/plan/body_poses HTTP/1.1\r\n{host}X-Inbetween-Token: {token}\r\n"
                 f"\r\n".encode(), reset)
     assert wait_for(lambda: server.api("GET", "/api/state")[0] == 200)
-    server.process.send_signal(signal.SIGINT)
-    _, err = server.process.communicate(timeout=30)
+    err = interrupt(server.process)
     assert server.process.returncode == 0, err
     assert "Traceback" not in err and "Error" not in err, err
 

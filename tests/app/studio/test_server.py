@@ -8,7 +8,6 @@ import http.client
 import json
 import math
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -20,6 +19,7 @@ from studio_rig import (
     WAVE,
     Client,
     goals_over_the_bus,
+    interrupt,
     long_clip_data,
     running,
     servos_reach,
@@ -225,7 +225,8 @@ def test_inbetween_studio_prints_its_url_first_and_stops_on_ctrl_c(tmp_path):
     """``inbetween studio`` as a user runs it; also a glance at an edit's round trip (the
     server in its own process): printed, not asserted on, over a few edits (the measurement
     proper, edit to redrawn page, is benchmarks/bench_studio.py)."""
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
+           "PYTHONFAULTHANDLER": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "inbetween", "studio"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
     try:
@@ -255,8 +256,7 @@ def test_inbetween_studio_prints_its_url_first_and_stops_on_ctrl_c(tmp_path):
               f"1001 samples): median {1e3 * float(np.median(times)):.1f} ms")
         conn.close()
     finally:
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
+        err = interrupt(proc)
     assert proc.returncode == 0, err
     assert "Traceback" not in err
 
