@@ -95,6 +95,8 @@ def start_studios(*specs: tuple[Path, str | None, tuple[str, ...]]) -> list[Stud
     """Several ``inbetween studio CLIP [--port PORT] OPTIONS…`` started together (their
     start-ups overlap), one ``(clip, port or None: no arm attached, options)`` each; the
     URL is each one's first line of standard output."""
+    from studio_rig import default_sigint
+
     env = dict(os.environ, PYTHONFAULTHANDLER="1")   # studio_rig.interrupt's dump
     env.setdefault("MUJOCO_GL", "egl")
     launched = []
@@ -103,7 +105,7 @@ def start_studios(*specs: tuple[Path, str | None, tuple[str, ...]]) -> list[Stud
         proc = subprocess.Popen(
             [sys.executable, "-m", "inbetween", "studio", str(clip), *ports, *extra],
             cwd=clip.parent, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE, text=True)
+            stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
         lines: queue.Queue = queue.Queue()
 
         def pump(proc=proc, lines=lines) -> None:

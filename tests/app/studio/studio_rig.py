@@ -231,9 +231,16 @@ class WebSocketClient:
         self.sock.close()
 
 
+def default_sigint() -> None:
+    """``preexec_fn`` of a child the tests stop with Ctrl-C: SIGINT as a terminal delivers
+    it. A run started in the background (``… &`` from a script: SIGINT ignored, and children
+    inherit that) would otherwise give a child that cannot be interrupted."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def interrupt(proc: subprocess.Popen, timeout_s: float = 60.0) -> str:
-    """Ctrl-C to ``proc`` (an ``inbetween studio`` of the test's) and its standard error once
-    it ended. If it has not ended within ``timeout_s``, SIGABRT makes its faulthandler (the
+    """Ctrl-C to ``proc`` (an ``inbetween studio`` of the test's, started with
+    :func:`default_sigint`) and its standard error once it ended. If it has not ended within ``timeout_s``, SIGABRT makes its faulthandler (the
     process runs with ``PYTHONFAULTHANDLER=1``) print where every thread was, and the test
     fails with that."""
     proc.send_signal(signal.SIGINT)

@@ -18,6 +18,7 @@ import pytest
 from studio_rig import (
     WAVE,
     Client,
+    default_sigint,
     goals_over_the_bus,
     interrupt,
     long_clip_data,
@@ -228,7 +229,8 @@ def test_inbetween_studio_prints_its_url_first_and_stops_on_ctrl_c(tmp_path):
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
            "PYTHONFAULTHANDLER": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "inbetween", "studio"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
+                            preexec_fn=default_sigint)
     try:
         url = proc.stdout.readline().strip()
         assert url.startswith("http://127.0.0.1:") and "/?token=" in url
