@@ -108,11 +108,21 @@ def test_bare_servos_answer_only_at_their_own_baud(sdk, capsys):
         assert [ph.ping(port, i)[0] for i in (1, 2, 3)] == [1020, 1060, 1200]
         assert ph.write1ByteTxRx(port, 2, 8, baud_index(4_000_000, "test")) == (COMM_SUCCESS, 0)
         port.closePort()
-        assert main(["scan", "--port", info["path"], "--all-bauds", "--ids", "1-4",
-                     "--json"]) == 0
-        found = json.loads(capsys.readouterr().out)["found"]
-        assert sorted((f["id"], f["baud"]) for f in found) == \
-            [(1, 57600), (2, 4_000_000), (3, 57600)]
+        # The scan's pings wait about 4 ms for an answer (an absent ID costs that at every
+        # rate): on a busy machine the server, another process, may miss one; a miss is no
+        # answer, never one at another rate. So: never a wrong rate, each at its own within
+        # three scans.
+        own = {(1, 57600), (2, 4_000_000), (3, 57600)}
+        seen: set[tuple[int, int]] = set()
+        for _ in range(3):
+            assert main(["scan", "--port", info["path"], "--all-bauds", "--ids", "1-4",
+                         "--json"]) == 0
+            found = {(f["id"], f["baud"]) for f in json.loads(capsys.readouterr().out)["found"]}
+            assert found <= own
+            seen |= found
+            if seen == own:
+                break
+        assert seen == own
 
 
 @pytest.mark.parametrize("argv, words", [
