@@ -49,6 +49,7 @@ _UNKNOWN_SPEED_RAD_S = 0.5   # as the driver's slow moves, where a velocity limi
 _READ_EVERY = 10             # live mode reads the present pose every this many cycles
 _MAX_FAILED_READS = 5        # failed reads in a row that end live mode (a fault)
 _POSE_WAIT_S = 1.0           # how long a live pose waits for the cycle that sends it
+_LOOP_END_S = 30.0           # how long a stop waits for live mode's loop to end, s
 
 
 class ArmLink:
@@ -261,9 +262,15 @@ class ArmLink:
         return max(0.0, (sent_at - asked) * 1e3)
 
     def _stop_live(self) -> None:
+        """End the live loop and wait for its last cycle: the end state (or torque off) that
+        follows must be the last thing sent, never followed by one more goal of the loop's
+        (a short wait once let a loop descheduled on a busy machine write on after it)."""
         self._stop.set()
         if self._thread is not None:
-            self._thread.join(timeout=2.0)
+            self._thread.join(timeout=_LOOP_END_S)
+            if self._thread.is_alive():
+                raise StudioError(f"stop: live mode's loop did not end within {_LOOP_END_S:g} s;"
+                                  " the arm is left as it is", 500)
         self._thread = None
 
     def _close(self) -> None:

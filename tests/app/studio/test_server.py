@@ -11,6 +11,7 @@ import os
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -297,3 +298,52 @@ def test_live_mode_arms_the_bus_watchdog_and_stops_with_a_fault_when_it_trips(on
     status, stop = c.post("/api/stop")
     assert status == 200 and stop["mode"] == "idle"
     assert [s.get("Bus Watchdog") for s in servos] == [0] * len(servos)   # cleared at the end
+
+
+def test_stopping_live_mode_waits_for_its_last_cycle_before_the_end_state(on_the_bus):
+    """A live loop descheduled just after it looked whether to stop (here: 2.5 s at the top of
+    a cycle, outside the bus's lock) still ends before the end state is written: no goal of
+    the loop's comes after it."""
+    server, c = on_the_bus
+    link = server.studio.link
+    assert c.post("/api/live", {"on": True})[0] == 200
+    drv = link._drv
+    events: list[str] = []
+    write_goals, finish = drv.write_goals, drv.finish
+    slow = threading.Event()
+
+    class Descheduled:
+        """The loop's condition, whose next entry by the loop's thread waits 2.5 s."""
+
+        def __init__(self, cond) -> None:  # noqa: ANN001
+            self.cond = cond
+
+        def __enter__(self):  # noqa: ANN204
+            if slow.is_set() and threading.current_thread() is link._thread:
+                slow.clear()
+                time.sleep(2.5)
+            return self.cond.__enter__()
+
+        def __exit__(self, *exc):  # noqa: ANN002, ANN204
+            return self.cond.__exit__(*exc)
+
+        def __getattr__(self, name):  # noqa: ANN001, ANN204
+            return getattr(self.cond, name)
+
+    def recorded_goals(q):  # noqa: ANN001, ANN202
+        events.append("goal")
+        return write_goals(q)
+
+    def recorded_finish(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        events.append("finish")
+        return finish(*args, **kwargs)
+
+    drv.write_goals, drv.finish = recorded_goals, recorded_finish
+    link._sent = Descheduled(link._sent)
+    slow.set()
+    loop = link._thread
+    assert wait_for(lambda: not slow.is_set())   # the loop sleeps at the top of a cycle
+    status, stop = c.post("/api/stop")
+    assert status == 200 and stop["ok"] and stop["mode"] == "idle", stop
+    loop.join(timeout=10)   # had it outlived the stop, it would have sent its goal by now
+    assert "finish" in events and "goal" not in events[events.index("finish"):], events
