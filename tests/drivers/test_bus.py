@@ -44,15 +44,17 @@ def test_failure_kinds_follow_the_sdks_numbering() -> None:
 def test_nothing_above_the_wire_names_the_dynamixel_driver() -> None:
     """Streaming, recording, calibration, play and the studio take a BusArm; only the
     Dynamixel package and the bus module (which opens it) name DynamixelArm."""
-    allowed = {ROOT / "drivers" / "bus.py"}
+    # resolved: against a wheel, drivers/ is a link to the installed inbetween/drivers/
+    allowed = {(ROOT / "drivers" / "bus.py").resolve()}
+    dynamixel = (ROOT / "drivers" / "dynamixel").resolve()
+    sources = {p.resolve() for folder in ("drivers", "inbetween") for p in (ROOT / folder).rglob("*.py")}
     bad = []
-    for folder in ("drivers", "inbetween"):
-        for path in sorted((ROOT / folder).rglob("*.py")):
-            if path in allowed or (ROOT / "drivers" / "dynamixel") in path.parents:
-                continue
-            names = {n.id for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.Name)}
-            names |= {a.name for n in ast.walk(ast.parse(path.read_text()))
-                      if isinstance(n, ast.ImportFrom) for a in n.names}
-            if "DynamixelArm" in names:
-                bad.append(str(path.relative_to(ROOT)))
+    for path in sorted(sources):
+        if path in allowed or dynamixel in path.parents:
+            continue
+        tree = ast.parse(path.read_text())
+        names = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
+        names |= {a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) for a in n.names}
+        if "DynamixelArm" in names:
+            bad.append(str(path))
     assert not bad, bad

@@ -31,7 +31,7 @@ from inbetween.models.loader import home_qpos
 from inbetween.models.visual import geom_rgba
 
 ROOT = Path(__file__).resolve().parents[3]
-STATIC = ROOT / "inbetween" / "studio" / "static"
+STATIC = (ROOT / "inbetween" / "studio" / "static").resolve()   # a link in the wheel run
 HERE = Path(__file__).resolve().parent
 PAGE = "/test/view3d_page.html"
 BACKGROUND = (0x2B, 0x2D, 0x31)  # view3d.js COLORS.background
