@@ -3,6 +3,13 @@ drivers.virtual, drivers.virtual._servo and drivers.virtual._instructions build 
 
 from __future__ import annotations
 
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+
 from dynamixel_sdk import PacketHandler, PortHandler
 
 from inbetween.drivers.virtual import VirtualBus, VirtualServo, attach
@@ -30,3 +37,20 @@ def raw(bus, packet: bytes) -> bytes:
     """What ``bus`` answers to ``packet``, bytes on the wire."""
     bus.write(packet)
     return bus.read(4096)
+
+
+@contextlib.contextmanager
+def bus_command(*options: str):
+    """``inbetween bus --pty --json OPTIONS`` in a process of its own; yields its JSON line
+    and ends it with SIGTERM (exit 0 expected)."""
+    proc = subprocess.Popen([sys.executable, "-m", "inbetween", "bus", "--pty", "--json",
+                             *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    try:
+        line = proc.stdout.readline()
+        assert line, proc.stderr.read()
+        yield json.loads(line)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=20)
+        assert proc.returncode == 0, err

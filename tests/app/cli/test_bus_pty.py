@@ -5,18 +5,16 @@ change seen by ``scan --all-bauds``; one-line errors."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import signal
-import subprocess
-import sys
 import threading
 import time
 
 import dynamixel_sdk.port_handler as sdk_port
 import pytest
 from dynamixel_sdk import COMM_SUCCESS, PacketHandler, PortHandler
+from virtual_rig import bus_command
 
 from inbetween.cli import main
 from inbetween.drivers.dynamixel import baud_index
@@ -25,22 +23,6 @@ from inbetween.planner import load_clip
 from inbetween.planner.trajectory import Trajectory
 
 PRESENT, TORQUE = 132, 64
-
-
-@contextlib.contextmanager
-def served(*options: str):
-    """``inbetween bus --pty --json OPTIONS`` running; yields its JSON line."""
-    proc = subprocess.Popen([sys.executable, "-m", "inbetween", "bus", "--pty", "--json", *options],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    try:
-        line = proc.stdout.readline()
-        assert line, proc.stderr.read()
-        yield json.loads(line)
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=20)
-        assert proc.returncode == 0, err
 
 
 @pytest.fixture
@@ -63,7 +45,7 @@ def sdk(monkeypatch):
 
 def test_the_default_bus_is_desk6_and_record_then_plan_need_no_option(tmp_path, capsys):
     desk6 = load_hardware_map("desk6")
-    with served() as info:
+    with bus_command() as info:
         assert info["arm"] == "desk6" and info["baud"] == 1_000_000
         assert list(zip(info["ids"], info["models"])) == [(s.id, s.model) for s in desk6.servos]
         assert info["models"] == ["xm430_w350"] * 3 + ["xl430_w250"] * 3
@@ -83,7 +65,7 @@ def test_the_default_bus_is_desk6_and_record_then_plan_need_no_option(tmp_path, 
 
 
 def test_sim_couples_the_servos_to_the_simulated_arm(sdk):
-    with served("--sim") as info:
+    with bus_command("--sim") as info:
         assert info["sim"]
         port, ph = sdk(info["path"])
         # Torque off, the shoulder is free: it falls under gravity (a bare servo stays put).
@@ -101,7 +83,7 @@ def test_sim_couples_the_servos_to_the_simulated_arm(sdk):
 
 
 def test_bare_servos_answer_only_at_their_own_baud(sdk, capsys):
-    with served("--ids", "1-3", "--model", "xm430-w350,xl430-w250,xl330-m288",
+    with bus_command("--ids", "1-3", "--model", "xm430-w350,xl430-w250,xl330-m288",
                 "--baud", "57600") as info:
         assert info["arm"] is None and info["models"] == ["xm430_w350", "xl430_w250", "xl330_m288"]
         port, ph = sdk(info["path"], 57600)

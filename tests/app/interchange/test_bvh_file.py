@@ -114,7 +114,12 @@ BROKEN = [
 
 @pytest.mark.parametrize("text,words", BROKEN, ids=range(len(BROKEN)))
 def test_a_broken_file_is_one_line_naming_the_place_and_value(tmp_path, text, words):
-    path = tmp_path / "take.bvh"
+    refused_in_one_line(tmp_path / "take.bvh", text, words)
+
+
+def refused_in_one_line(path, text: str, words) -> None:  # noqa: ANN001
+    """``text`` written to ``path`` is refused by the reader with one line that starts with
+    the file and holds every one of ``words``."""
     path.write_text(text)
     with pytest.raises(PlannerError) as e:
         read_bvh(path)
@@ -236,13 +241,7 @@ HOSTILE = [
 @pytest.mark.parametrize("text,words", HOSTILE, ids=range(len(HOSTILE)))
 def test_a_hostile_file_is_one_line(tmp_path, capsys, text, words):
     path = tmp_path / "take.bvh"
-    path.write_text(text)
-    with pytest.raises(PlannerError) as e:
-        read_bvh(path)
-    message = str(e.value)
-    assert "\n" not in message and message.startswith(str(path))
-    for w in words:
-        assert w in message, message
+    refused_in_one_line(path, text, words)
     out = tmp_path / "clip.toml"
     assert main(["import", str(path), "--arm", "desk6", "-o", str(out)]) == 2
     err = capsys.readouterr().err

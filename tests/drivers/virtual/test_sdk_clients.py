@@ -15,11 +15,6 @@ timeout of seconds. No test asserts on how long anything took."""
 from __future__ import annotations
 
 import contextlib
-import json
-import os
-import signal
-import subprocess
-import sys
 import time
 
 import dynamixel_sdk.port_handler as sdk_port
@@ -34,6 +29,7 @@ from dynamixel_sdk import (
     PacketHandler,
     PortHandler,
 )
+from virtual_rig import bus_command
 
 from inbetween.drivers.virtual import VirtualBus, VirtualServo, serve_pty
 
@@ -376,25 +372,8 @@ def test_two_buses_on_two_ptys_driven_at_once():
 
 # -- the command -------------------------------------------------------------------------
 
-@contextlib.contextmanager
-def command_bus(*options: str):
-    """``inbetween bus --pty --json OPTIONS`` in a process of its own; yields its JSON
-    line."""
-    proc = subprocess.Popen([sys.executable, "-m", "inbetween", "bus", "--pty", "--json",
-                             *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    try:
-        line = proc.stdout.readline()
-        assert line, proc.stderr.read()
-        yield json.loads(line)
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=20)
-        assert proc.returncode == 0, err
-
-
 def test_the_bus_command_serves_servos_the_sdk_finds_and_moves():
-    with command_bus("--ids", "1-2", "--model", "xm430_w350", "--no-wire-timing") as info:
+    with bus_command("--ids", "1-2", "--model", "xm430_w350", "--no-wire-timing") as info:
         assert info["ids"] == [1, 2] and info["baud"] == 1_000_000
         port = PortHandler(info["path"])
         try:
